@@ -1,0 +1,33 @@
+# Table 1 row: mgn_deforming_plate. Paper: 891462 parameters, mesh receptive field 17.
+name: mgn_deforming_plate
+paper:
+  table1_parameters: 891462
+  table1_receptive_field: 17
+data:
+  scenario: deforming_plate
+  contact_radius: 0.05
+  noise_std: 0.0004
+model:
+  type: mgn
+  encoder_steps: 2
+  processor_steps: 15
+  dim: 3
+  latent: 64
+  hidden_layers: 2
+train:
+  batch_size: 8
+  steps: 500000
+  lr: 0.0001
+  lr_final: 1.0e-06
+  grad_clip: 1.0
+  loss_on_elements: true
+  valid_every: 1000
+  valid_trajectories: 10
+  log_every: 50
+  checkpoint_every: 500
+  num_workers: 0
+  seed: 0
+transfer:
+  mapping: uniform
+  l2sp: 0.0
+  keep_io: false

@@ -1,0 +1,35 @@
+# Table 1 row: sgunet_deformable_plate. Paper: 569540 parameters, mesh receptive field 9.
+name: sgunet_deformable_plate
+paper:
+  table1_parameters: 569540
+  table1_receptive_field: 9
+data:
+  scenario: deformable_plate
+  contact_radius: 0.12
+  noise_std: 0.001
+model:
+  type: sgunet
+  encoder_steps: 2
+  gunet_steps: 2
+  ratios:
+  - 2
+  dim: 2
+  latent: 64
+  hidden_layers: 2
+train:
+  batch_size: 16
+  steps: 20000
+  lr: 0.0001
+  lr_final: 1.0e-06
+  grad_clip: 1.0
+  loss_on_elements: true
+  valid_every: 1000
+  valid_trajectories: 10
+  log_every: 50
+  checkpoint_every: 500
+  num_workers: 0
+  seed: 0
+transfer:
+  mapping: uniform
+  l2sp: 0.0
+  keep_io: false

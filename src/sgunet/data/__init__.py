@@ -1,0 +1,1 @@
+"""Storage, public formats, normalisation and loaders."""

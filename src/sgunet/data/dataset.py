@@ -1,0 +1,100 @@
+"""Training samples (trajectory, t) from an HDF5 data set, with static graph topology and DFS
+pooling hierarchy built once per trajectory and cached."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from ..graph.batch import collate
+from ..graph.hetero import KINEMATIC_TYPES, build_topology, build_sample
+from .storage import DataError, TrajectoryStore
+
+
+def select_fraction(num: int, fraction: int, seed: int) -> np.ndarray:
+    """Positions of the ceil(num / fraction) trajectories kept for a 1/fraction run (seeded)."""
+    if fraction < 1:
+        raise ValueError(f"--fraction must be >= 1 (keep 1/K of the training set), got {fraction}")
+    keep = max(1, math.ceil(num / fraction))
+    return np.sort(np.random.default_rng([seed, 7919]).permutation(num)[:keep])
+
+
+class TrajectoryDataset(torch.utils.data.Dataset):
+    """Items are ``(sample_index, noise_seed)`` pairs -> graph sample dicts (see ``graph.hetero``).
+
+    Args:
+        root: data set folder; split: split name; ratios: pooling ratio per GUnet stage (``[]`` for MGN).
+        contact_radius: element-node contact radius; noise_std: std of the Gaussian noise added to the
+            positions of normal nodes (0 for evaluation).
+        fraction: keep 1/fraction of the trajectories; positions: explicit trajectory positions instead.
+    """
+
+    def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
+                 fraction: int = 1, seed: int = 0, positions=None):
+        self.store = TrajectoryStore(root)
+        self.split = split
+        n = len(self.store.split_entries(split))
+        if n == 0:
+            raise DataError(f"{root}: split '{split}' is empty")
+        self.positions = np.asarray(positions if positions is not None else select_fraction(n, fraction, seed))
+        self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
+        self._traj, self._topo = {}, {}
+        entries = self.store.split_entries(split)
+        self.steps = [entries[p]["num_steps"] - 1 for p in self.positions]
+        self.offsets = np.concatenate([[0], np.cumsum(self.steps)])
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def trajectory(self, k: int) -> dict:
+        """The k-th kept trajectory (arrays, cached) and its topology."""
+        if k not in self._traj:
+            traj = self.store.load(self.split, int(self.positions[k]))
+            source = f"{self.store.root}/{self.split}[{int(self.positions[k])}]"
+            self._topo[k] = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"),
+                                           traj.get("lame"), self.ratios, source=source)
+            self._traj[k] = traj
+        return self._traj[k]
+
+    def topology(self, k: int):
+        self.trajectory(k)
+        return self._topo[k]
+
+    def __getitem__(self, item):
+        index, noise_seed = item if isinstance(item, tuple) else (item, 0)
+        k = int(np.searchsorted(self.offsets, index, side="right") - 1)
+        t = int(index - self.offsets[k])
+        traj, topo = self.trajectory(k), self.topology(k)
+        x_t = traj["world_pos"][t].astype(np.float64)
+        if self.noise_std > 0:
+            normal = ~np.isin(topo.node_type, KINEMATIC_TYPES)
+            noise = np.random.default_rng(noise_seed).normal(0.0, self.noise_std, x_t.shape)
+            x_t = x_t + noise * normal[:, None]  # the target x^{t+1} - x_t then corrects the noise
+        return build_sample(topo, traj["mesh_pos"].astype(np.float64), x_t,
+                            traj["world_pos"][t + 1].astype(np.float64), self.contact_radius)
+
+
+class StepBatchSampler(torch.utils.data.Sampler):
+    """Batches of ``(index, noise_seed)`` that depend only on (seed, step, rank): a resumed run
+    draws exactly the batches the uninterrupted run would have drawn."""
+
+    def __init__(self, num_samples: int, batch_size: int, seed: int, start_step: int, end_step: int, rank: int = 0):
+        self.num_samples, self.batch_size, self.seed = num_samples, batch_size, seed
+        self.start_step, self.end_step, self.rank = start_step, end_step, rank
+
+    def __len__(self):
+        return max(0, self.end_step - self.start_step)
+
+    def __iter__(self):
+        for step in range(self.start_step, self.end_step):
+            rng = np.random.default_rng([self.seed, step, self.rank])
+            idx = rng.integers(0, self.num_samples, self.batch_size)
+            seeds = rng.integers(0, 2 ** 31, self.batch_size)
+            yield [(int(i), int(s)) for i, s in zip(idx, seeds)]
+
+
+def make_loader(dataset, batch_size, seed, start_step, end_step, rank=0, num_workers=0):
+    sampler = StepBatchSampler(len(dataset), batch_size, seed, start_step, end_step, rank)
+    return torch.utils.data.DataLoader(dataset, batch_sampler=sampler, collate_fn=collate, num_workers=num_workers,
+                                       persistent_workers=False)

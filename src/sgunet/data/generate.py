@@ -1,0 +1,124 @@
+"""Data-set generation: seeded simulation tasks run locally (process pool) or on a Ray cluster,
+written by one process into the HDF5 store; resumable (existing trajectories are skipped)."""
+from __future__ import annotations
+
+import logging
+import time
+import traceback
+
+import numpy as np
+
+from .storage import TrajectoryStore
+
+log = logging.getLogger(__name__)
+SPLIT_CODES = {"train": 0, "valid": 1, "test": 2}
+
+
+def default_split_counts(scenario: str, num: int) -> dict[str, int]:
+    """Distribute ``num`` trajectories in the scenario's default split ratios."""
+    from ..fem.scenarios import SCENARIOS
+
+    ratios = SCENARIOS[scenario]["splits"]
+    total = sum(ratios.values())
+    counts = {k: int(num * v // total) for k, v in ratios.items()}
+    counts["train"] += num - sum(counts.values())
+    return counts
+
+
+def task_seed(base_seed: int, split: str, index: int, attempt: int) -> int:
+    code = SPLIT_CODES.get(split, sum(map(ord, split)))
+    return int(np.random.SeedSequence([base_seed, code, index, attempt]).generate_state(1)[0])
+
+
+def simulate(scenario: str, split: str, index: int, base_seed: int, steps: int, options: dict,
+             max_attempts: int = 5) -> dict:
+    """Run one task; a failed simulation is logged and retried with a new seed, never returned."""
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from ..fem.scenarios import SCENARIOS
+
+    fn = SCENARIOS[scenario]["fn"]
+    failures = []
+    for attempt in range(max_attempts):
+        seed = task_seed(base_seed, split, index, attempt)
+        try:
+            traj = fn(seed, steps=steps, **options)
+            traj["attrs"]["attempt"] = attempt
+            return {"split": split, "index": index, "traj": traj, "failures": failures}
+        except Exception as exc:  # noqa: BLE001 - every failure is reported, then replaced by a new seed
+            failures.append(f"seed {seed}: {type(exc).__name__}: {exc}")
+    return {"split": split, "index": index, "traj": None, "failures": failures,
+            "error": traceback.format_exc(limit=1)}
+
+
+def _local_results(tasks, workers):
+    if workers <= 1:
+        for t in tasks:
+            yield simulate(*t)
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(workers) as pool:
+        yield from pool.imap_unordered(_simulate_star, tasks)
+
+
+def _simulate_star(args):
+    return simulate(*args)
+
+
+def _ray_results(tasks, address, workers):
+    import ray
+
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False)
+    remote = ray.remote(num_cpus=1)(simulate)
+    pending = [remote.remote(*t) for t in tasks]
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        yield ray.get(done[0])
+
+
+def generate(scenario: str, out, counts: dict[str, int], seed: int = 0, workers: int = 1, backend: str = "local",
+             steps: int | None = None, options: dict | None = None, ray_address: str | None = None,
+             progress: bool = True) -> dict:
+    """Generate ``counts`` = {split: number} trajectories into ``out``; returns a summary dict."""
+    from ..fem.scenarios import SCENARIOS
+
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario '{scenario}' (known: {', '.join(SCENARIOS)})")
+    steps = steps or SCENARIOS[scenario]["steps"]
+    options = options or {}
+    store = TrajectoryStore(out, create=True)
+    if store.meta.get("scenario", scenario) != scenario or store.meta.get("steps", steps) != steps:
+        raise ValueError(f"{out}: holds '{store.meta.get('scenario')}' with {store.meta.get('steps')} steps, "
+                         f"not '{scenario}' with {steps}")
+    store.update_meta(scenario=scenario, steps=steps, base_seed=seed, options=options,
+                      dim=3 if scenario != "deformable_plate" else 2, trajectory_length=steps + 1)
+    tasks = [(scenario, split, i, seed, steps, options)
+             for split, n in counts.items() for i in range(n) if i not in store.existing(split)]
+    skipped = sum(counts.values()) - len(tasks)
+    log.info("%s: %d tasks to run, %d already in %s", scenario, len(tasks), skipped, out)
+    results = _ray_results(tasks, ray_address, workers) if backend == "ray" else _local_results(tasks, workers)
+    from tqdm import tqdm
+
+    written, failed, replaced = 0, 0, 0
+    t0 = time.perf_counter()
+    with tqdm(total=len(tasks), desc=f"generate {scenario}", disable=not progress, unit="traj") as bar:
+        for res in results:
+            for msg in res["failures"]:
+                log.warning("%s %s/%d: simulation failed (%s)", scenario, res["split"], res["index"], msg)
+            if res["traj"] is None:
+                failed += 1
+                log.error("%s %s/%d: gave up after %d seeds", scenario, res["split"], res["index"], len(res["failures"]))
+            else:
+                replaced += len(res["failures"])
+                store.append(res["split"], res["index"], res["traj"])
+                written += 1
+            bar.update(1)
+    wall = time.perf_counter() - t0
+    return {"written": written, "skipped": skipped, "failed": failed, "replaced_seeds": replaced,
+            "wall_time": wall, "out": str(out)}

@@ -1,0 +1,182 @@
+"""HDF5 trajectory store: shards of trajectories (one HDF5 group each) plus a ``meta.json``.
+
+Layout of a data set folder::
+
+    meta.json                 description of fields, splits, sizes (DeepMind-style)
+    train_0000.h5 ...         shards; group ``traj_000042`` holds one trajectory
+
+Every write goes to a temporary file that replaces the shard atomically (``os.replace``), so a
+killed run loses at most the trajectory in flight and a finished shard is never left half-written.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+FIELDS = {  # name: (dtype, kind, shape description)
+    "mesh_pos": ("float32", "static", "[N, d]"),
+    "world_pos": ("float32", "dynamic", "[T, N, d]"),
+    "cells": ("int32", "static", "[C, d+1]"),
+    "node_type": ("int32", "static", "[N]"),
+    "body": ("int32", "static", "[C]"),
+    "lame": ("float32", "static", "[C, 2]"),
+    "stress": ("float32", "dynamic", "[T, C]"),
+}
+REQUIRED = ("mesh_pos", "world_pos", "cells", "node_type")
+
+
+class DataError(ValueError):
+    """Unusable data: the message names the file, the field and the problem."""
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def validate_trajectory(traj: dict, source: str) -> None:
+    """Shapes, index ranges and finiteness of a trajectory dict; raises :class:`DataError`."""
+    for name in REQUIRED:
+        if name not in traj:
+            raise DataError(f"{source}: missing field '{name}'")
+    mesh_pos, world_pos, cells = traj["mesh_pos"], traj["world_pos"], traj["cells"]
+    n, d = mesh_pos.shape if mesh_pos.ndim == 2 else (None, None)
+    if d not in (2, 3):
+        raise DataError(f"{source}: field 'mesh_pos' must be [N, 2|3], got {mesh_pos.shape}")
+    if world_pos.ndim != 3 or world_pos.shape[1:] != (n, d):
+        raise DataError(f"{source}: field 'world_pos' must be [T, {n}, {d}], got {world_pos.shape}")
+    if cells.ndim != 2 or cells.shape[1] != d + 1:
+        raise DataError(f"{source}: field 'cells' must be [C, {d + 1}], got {cells.shape}")
+    if cells.size and (cells.min() < 0 or cells.max() >= n):
+        raise DataError(f"{source}: field 'cells' indexes vertex {int(cells.max())} of only {n}")
+    if traj["node_type"].shape != (n,):
+        raise DataError(f"{source}: field 'node_type' must be [{n}], got {traj['node_type'].shape}")
+    c = len(cells)
+    for name, shape in (("body", (c,)), ("lame", (c, 2)), ("stress", (world_pos.shape[0], c))):
+        if name in traj and traj[name].shape != shape:
+            raise DataError(f"{source}: field '{name}' must be {list(shape)}, got {list(traj[name].shape)}")
+    for name in ("mesh_pos", "world_pos", "lame", "stress"):
+        if name in traj and not np.isfinite(traj[name]).all():
+            bad = np.argwhere(~np.isfinite(traj[name]))[0].tolist()
+            raise DataError(f"{source}: field '{name}' has NaN/inf values (first at index {bad})")
+
+
+class TrajectoryStore:
+    """Reads and appends trajectories of a data set folder."""
+
+    def __init__(self, root, create: bool = False, shard_bytes: int = 64 << 20):
+        self.root = Path(root)
+        self.meta_path = self.root / "meta.json"
+        self.shard_bytes = shard_bytes
+        if create:
+            self.root.mkdir(parents=True, exist_ok=True)
+            if not self.meta_path.exists():
+                self.meta = {"format": "sgunet-hdf5/1", "fields": {k: {"dtype": v[0], "type": v[1], "shape": v[2]}
+                                                                  for k, v in FIELDS.items()}, "splits": {}}
+                self._write_meta()
+        if not self.meta_path.exists():
+            raise DataError(f"{self.root}: no meta.json — not an sgunet data set folder "
+                            f"(generate one with 'sgunet generate' or convert with 'sgunet convert')")
+        try:
+            self.meta = json.loads(self.meta_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise DataError(f"{self.meta_path}: not valid JSON ({exc})") from exc
+        self.meta.setdefault("splits", {})
+
+    # ---------------------------------------------------------------- metadata
+    def _write_meta(self) -> None:
+        _atomic_write_text(self.meta_path, json.dumps(self.meta, indent=2, sort_keys=True))
+
+    def update_meta(self, **entries) -> None:
+        self.meta.update(entries)
+        self._write_meta()
+
+    def split_entries(self, split: str) -> list[dict]:
+        """``[{"shard": file, "group": name, ...}]`` in index order."""
+        if split not in self.meta["splits"]:
+            raise DataError(f"{self.meta_path}: no split '{split}' (has: {', '.join(self.meta['splits']) or 'none'})")
+        return sorted(self.meta["splits"][split]["trajectories"], key=lambda e: e["index"])
+
+    def __len__(self):
+        return sum(len(s["trajectories"]) for s in self.meta["splits"].values())
+
+    def existing(self, split: str) -> set[int]:
+        return {e["index"] for e in self.meta["splits"].get(split, {}).get("trajectories", [])}
+
+    # ---------------------------------------------------------------- writing
+    def _shard_for(self, split: str, nbytes: int) -> Path:
+        entries = self.meta["splits"].get(split, {}).get("trajectories", [])
+        shards = sorted({e["shard"] for e in entries})
+        if shards:
+            last = self.root / shards[-1]
+            if last.exists() and last.stat().st_size + nbytes <= self.shard_bytes:
+                return last
+        return self.root / f"{split}_{len(shards):04d}.h5"
+
+    def append(self, split: str, index: int, traj: dict) -> None:
+        """Add trajectory ``index`` of ``split``; atomic: the shard is rewritten to a temporary file."""
+        import h5py
+
+        validate_trajectory(traj, f"trajectory {split}/{index}")
+        arrays = {k: np.asarray(v) for k, v in traj.items() if k != "attrs"}
+        nbytes = sum(a.nbytes for a in arrays.values())
+        shard = self._shard_for(split, nbytes)
+        group = f"traj_{index:06d}"
+        fd, tmp = tempfile.mkstemp(dir=self.root, prefix=f".{shard.name}.", suffix=".tmp")
+        os.close(fd)
+        try:
+            if shard.exists():
+                shutil.copyfile(shard, tmp)
+            with h5py.File(tmp, "a") as f:
+                if group in f:
+                    del f[group]
+                g = f.create_group(group)
+                for name, a in arrays.items():
+                    chunks = (1,) + a.shape[1:] if FIELDS.get(name, ("", ""))[1] == "dynamic" and a.ndim > 1 else None
+                    g.create_dataset(name, data=a, chunks=chunks)
+                for key, value in traj.get("attrs", {}).items():
+                    g.attrs[key] = value
+            with open(tmp, "rb+") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, shard)
+        except OSError as exc:
+            Path(tmp).unlink(missing_ok=True)
+            raise DataError(f"cannot write shard {shard}: {exc.strerror or exc} — finished shards are intact") from exc
+        entry = {"index": index, "shard": shard.name, "group": group, "num_nodes": int(arrays["mesh_pos"].shape[0]),
+                 "num_cells": int(arrays["cells"].shape[0]), "num_steps": int(arrays["world_pos"].shape[0])}
+        split_meta = self.meta["splits"].setdefault(split, {"trajectories": []})
+        split_meta["trajectories"] = [e for e in split_meta["trajectories"] if e["index"] != index] + [entry]
+        split_meta["size"] = len(split_meta["trajectories"])
+        self._write_meta()
+
+    # ---------------------------------------------------------------- reading
+    def load(self, split: str, position: int) -> dict:
+        """Trajectory at ``position`` of the split's index order, validated."""
+        import h5py
+
+        entries = self.split_entries(split)
+        if not 0 <= position < len(entries):
+            raise IndexError(f"{self.root}: split '{split}' has {len(entries)} trajectories, asked for {position}")
+        entry = entries[position]
+        path = self.root / entry["shard"]
+        source = f"{path}:{entry['group']}"
+        try:
+            with h5py.File(path, "r") as f:
+                if entry["group"] not in f:
+                    raise DataError(f"{path}: missing group '{entry['group']}' listed in meta.json")
+                g = f[entry["group"]]
+                traj = {name: g[name][()] for name in g.keys()}
+                traj["attrs"] = {k: (v.item() if hasattr(v, "item") else v) for k, v in g.attrs.items()}
+        except OSError as exc:
+            raise DataError(f"{path}: cannot read shard (truncated or corrupt file?): {exc}") from exc
+        validate_trajectory(traj, source)
+        return traj

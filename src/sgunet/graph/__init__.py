@@ -1,0 +1,1 @@
+"""Heterogeneous mesh graphs and DFS pooling (NumPy), and their batching into torch tensors."""

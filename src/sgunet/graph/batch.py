@@ -1,0 +1,95 @@
+"""Batching of heterogeneous graph samples into one disconnected graph (like PyG's ``Batch``).
+
+Indices are offset per node set; pooled levels are offset per stage, so a batch of several graphs
+runs through the models exactly like one graph.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+EDGE_SETS = {"mm": ("mesh", "mesh"), "ee": ("elem", "elem"), "contact": ("elem", "elem"),
+             "me": ("mesh", "elem"), "em": ("elem", "mesh")}
+
+
+@dataclass
+class GraphBatch:
+    """Tensors of a batch. Shapes: N mesh nodes, C element nodes, E_s edges of set s.
+
+    x_mesh [N, F_M], x_elem [C, F_E]; edges[s] [2, E_s] (row 0 source, row 1 target);
+    edge_attr[s] [E_s, F_s]; levels[i] = {clusters [n_i], num_coarse, edge_map [E_i],
+    coarse_edge_index [2, E_{i+1}]}; targets [N, d] / [C, d]; masks [N] / [C] bool;
+    mesh_graph [N] / elem_graph [C] graph index of each node.
+    """
+
+    x_mesh: torch.Tensor
+    x_elem: torch.Tensor
+    edges: dict
+    edge_attr: dict
+    levels: list
+    target_mesh: torch.Tensor
+    target_elem: torch.Tensor
+    mask_mesh: torch.Tensor
+    mask_elem: torch.Tensor
+    mesh_graph: torch.Tensor
+    elem_graph: torch.Tensor
+    num_graphs: int
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def elem_edge_index(self) -> torch.Tensor:
+        """Level-0 element graph: static E-E edges followed by contact edges."""
+        return torch.cat([self.edges["ee"], self.edges["contact"]], dim=1)
+
+    def to(self, device) -> "GraphBatch":
+        def mv(v):
+            if torch.is_tensor(v):
+                return v.to(device)
+            if isinstance(v, dict):
+                return {k: mv(x) for k, x in v.items()}
+            if isinstance(v, list):
+                return [mv(x) for x in v]
+            return v
+        return GraphBatch(**{k: mv(getattr(self, k)) for k in self.__dataclass_fields__})
+
+
+def collate(samples: list[dict]) -> GraphBatch:
+    """Concatenate samples from :func:`sgunet.graph.hetero.build_sample`."""
+    counts = {"mesh": np.array([s["num_mesh"] for s in samples]), "elem": np.array([s["num_elem"] for s in samples])}
+    offsets = {k: np.concatenate([[0], np.cumsum(v)[:-1]]) for k, v in counts.items()}
+    edges, edge_attr = {}, {}
+    for name, (src, tgt) in EDGE_SETS.items():
+        parts = [s["edges"][name] + np.array([[offsets[src][i]], [offsets[tgt][i]]]) for i, s in enumerate(samples)]
+        edges[name] = torch.from_numpy(np.concatenate(parts, axis=1).astype(np.int64))
+        edge_attr[name] = torch.from_numpy(np.concatenate([s["edge_attr"][name] for s in samples]))
+    levels = []
+    num_levels = len(samples[0]["levels"])
+    for lv in range(num_levels):
+        per = [s["levels"][lv] for s in samples]
+        coarse_counts = np.array([p["num_coarse"] for p in per])
+        coarse_off = np.concatenate([[0], np.cumsum(coarse_counts)[:-1]])
+        coarse_edge_counts = np.array([p["coarse_edge_index"].shape[1] for p in per])
+        coarse_edge_off = np.concatenate([[0], np.cumsum(coarse_edge_counts)[:-1]])
+        levels.append({
+            "clusters": torch.from_numpy(np.concatenate([p["clusters"] + coarse_off[i] for i, p in enumerate(per)])),
+            "num_coarse": int(coarse_counts.sum()),
+            "edge_map": torch.from_numpy(np.concatenate(
+                [np.where(p["edge_map"] >= 0, p["edge_map"] + coarse_edge_off[i], -1) for i, p in enumerate(per)])),
+            "coarse_edge_index": torch.from_numpy(np.concatenate(
+                [p["coarse_edge_index"] + coarse_off[i] for i, p in enumerate(per)], axis=1)),
+        })
+
+    def cat(key, dtype=None):
+        t = torch.from_numpy(np.concatenate([s[key] for s in samples]))
+        return t if dtype is None else t.to(dtype)
+
+    return GraphBatch(
+        x_mesh=cat("x_mesh"), x_elem=cat("x_elem"), edges=edges, edge_attr=edge_attr, levels=levels,
+        target_mesh=cat("target_mesh"), target_elem=cat("target_elem"),
+        mask_mesh=cat("mask_mesh", torch.bool), mask_elem=cat("mask_elem", torch.bool),
+        mesh_graph=torch.from_numpy(np.repeat(np.arange(len(samples)), counts["mesh"])),
+        elem_graph=torch.from_numpy(np.repeat(np.arange(len(samples)), counts["elem"])),
+        num_graphs=len(samples),
+    )

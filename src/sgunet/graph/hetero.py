@@ -1,0 +1,133 @@
+"""The paper's heterogeneous graph of a mesh (section 3.2, appendix B.4), pure NumPy.
+
+Node sets: mesh nodes V^M (vertices) and element nodes V^E (cells, at the mean of their vertices).
+Edge sets (rows: source, target): ``mm`` (cell edges, both directions), ``ee`` (cells sharing a
+facet, both directions), ``me`` (vertex -> its cells), ``em`` (cell -> its vertices) and ``contact``
+(element nodes of different bodies closer than a radius, both directions; time dependent).
+
+Features at time t (appendix B.4, plus MeshGraphNets' prescribed motion of kinematic nodes):
+  mesh node     one-hot(node type, 4) | x^t - x^0 | (x^{t+1} - x^t if kinematic else 0)
+  element node  lam | mu | x^t - x^0
+  every edge    x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t|,  x_ij = x_src - x_tgt
+Targets: Delta x = x^{t+1} - x^t of mesh and element nodes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..mesh import MeshError, cell_adjacency, cell_edges, validate_mesh
+from .pooling import build_hierarchy, pooled_levels
+
+NUM_NODE_TYPES = 4  # MeshGraphNets codes used here: 0 normal, 1 obstacle/actuator, 3 clamped
+KINEMATIC_TYPES = (1, 3)
+
+
+def _both_directions(pairs: np.ndarray) -> np.ndarray:
+    return np.concatenate([pairs.T, pairs[:, ::-1].T], axis=1).astype(np.int64)
+
+
+@dataclass
+class MeshTopology:
+    """Everything about a mesh that does not change in time; built once per trajectory."""
+
+    cells: np.ndarray  # [C, d+1]
+    node_type: np.ndarray  # [N]
+    body: np.ndarray  # [C]
+    lame: np.ndarray  # [C, 2]
+    mm: np.ndarray  # [2, E_mm]
+    ee: np.ndarray  # [2, E_ee]
+    me: np.ndarray  # [2, E_me]
+    hierarchy: list = field(default_factory=list)  # DFS cluster vector per pooling stage
+
+    @property
+    def num_mesh(self) -> int:
+        return len(self.node_type)
+
+    @property
+    def num_elem(self) -> int:
+        return len(self.cells)
+
+
+def build_topology(mesh_pos, cells, node_type, body=None, lame=None, ratios=(), source: str | None = None) -> MeshTopology:
+    """Validate a mesh and build its static edge sets and DFS pooling hierarchy.
+
+    Args:
+        mesh_pos: rest positions [N, d]; cells [C, d+1]; node_type [N] (MGN codes).
+        body: material/body id per cell [C] (default 0); lame: (lam, mu) per cell [C, 2] (default 0).
+        ratios: pooling ratio of each GUnet stage; clusters never mix bodies.
+    """
+    points, cells = validate_mesh(mesh_pos, cells, source)
+    n, c = len(points), len(cells)
+    node_type = np.asarray(node_type, np.int64)
+    if node_type.shape != (n,):
+        raise MeshError(f"{source or 'mesh'}: field 'node_type' must have shape [{n}], got {node_type.shape}")
+    if node_type.min() < 0 or node_type.max() >= NUM_NODE_TYPES:
+        raise MeshError(f"{source or 'mesh'}: field 'node_type' has codes outside 0..{NUM_NODE_TYPES - 1}")
+    body = np.zeros(c, np.int64) if body is None else np.asarray(body, np.int64)
+    lame = np.zeros((c, 2), np.float32) if lame is None else np.asarray(lame, np.float32)
+    if body.shape != (c,) or lame.shape != (c, 2):
+        raise MeshError(f"{source or 'mesh'}: fields 'body' [C] / 'lame' [C, 2] do not match {c} cells")
+    k = cells.shape[1]
+    me = np.stack([cells.ravel(), np.repeat(np.arange(c), k)]).astype(np.int64)
+    ee = _both_directions(cell_adjacency(cells))
+    hierarchy = build_hierarchy(ee, c, ratios, body) if len(ratios) else []
+    return MeshTopology(cells=cells, node_type=node_type, body=body, lame=lame,
+                        mm=_both_directions(cell_edges(cells)), ee=ee, me=me, hierarchy=hierarchy)
+
+
+def element_positions(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    return x[cells].mean(axis=1)
+
+
+def contact_edges(elem_pos: np.ndarray, body: np.ndarray, radius: float) -> np.ndarray:
+    """Element pairs of different bodies closer than ``radius`` (KD-tree), both directions [2, E]."""
+    if radius <= 0 or len(np.unique(body)) < 2:
+        return np.zeros((2, 0), np.int64)
+    pairs = cKDTree(elem_pos).query_pairs(radius, output_type="ndarray")
+    pairs = pairs[body[pairs[:, 0]] != body[pairs[:, 1]]]
+    return _both_directions(pairs) if len(pairs) else np.zeros((2, 0), np.int64)
+
+
+def edge_features(edges: np.ndarray, src_t, tgt_t, src_0, tgt_0) -> np.ndarray:
+    """x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t| with x_ij = x_src - x_tgt, shape [E, 2d+2]."""
+    rel0 = src_0[edges[0]] - tgt_0[edges[1]]
+    relt = src_t[edges[0]] - tgt_t[edges[1]]
+    return np.concatenate([rel0, np.linalg.norm(rel0, axis=1, keepdims=True),
+                           relt, np.linalg.norm(relt, axis=1, keepdims=True)], axis=1).astype(np.float32)
+
+
+def build_sample(topo: MeshTopology, mesh_pos: np.ndarray, x_t: np.ndarray, x_next: np.ndarray,
+                 contact_radius: float) -> dict:
+    """Graph arrays of one time step: features, edge sets, pooled levels, targets and loss masks."""
+    kinematic = np.isin(topo.node_type, KINEMATIC_TYPES)
+    motion = np.where(kinematic[:, None], x_next - x_t, 0.0)
+    onehot = np.eye(NUM_NODE_TYPES, dtype=np.float32)[topo.node_type]
+    e_t, e_0 = element_positions(x_t, topo.cells), element_positions(mesh_pos, topo.cells)
+    e_next = element_positions(x_next, topo.cells)
+    contact = contact_edges(e_t, topo.body, contact_radius)
+    elem_kinematic = kinematic[topo.cells].all(axis=1)
+    sample = {
+        "x_mesh": np.concatenate([onehot, x_t - mesh_pos, motion], axis=1).astype(np.float32),
+        "x_elem": np.concatenate([topo.lame, e_t - e_0], axis=1).astype(np.float32),
+        "edges": {
+            "mm": topo.mm, "ee": topo.ee, "contact": contact, "me": topo.me, "em": topo.me[::-1].copy(),
+        },
+        "edge_attr": {
+            "mm": edge_features(topo.mm, x_t, x_t, mesh_pos, mesh_pos),
+            "ee": edge_features(topo.ee, e_t, e_t, e_0, e_0),
+            "contact": edge_features(contact, e_t, e_t, e_0, e_0),
+            "me": edge_features(topo.me, x_t, e_t, mesh_pos, e_0),
+            "em": edge_features(topo.me[::-1], e_t, x_t, e_0, mesh_pos),
+        },
+        "levels": pooled_levels(np.concatenate([topo.ee, contact], axis=1), topo.hierarchy),
+        "target_mesh": (x_next - x_t).astype(np.float32),
+        "target_elem": (e_next - e_t).astype(np.float32),
+        "mask_mesh": ~kinematic,
+        "mask_elem": ~elem_kinematic,
+        "num_mesh": topo.num_mesh,
+        "num_elem": topo.num_elem,
+    }
+    return sample

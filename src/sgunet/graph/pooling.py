@@ -1,0 +1,146 @@
+"""DFS pooling (appendix B.1, Algorithm 1) and coarse graphs, pure NumPy.
+
+Algorithm 1 read with the adjacency test the text implies ("explore adjacent nodes of the same
+material"): a depth-first walk from the smallest unvisited node visits unvisited neighbours of
+the same material in ascending index order; nodes are numbered into clusters in visiting order,
+a new cluster starting every ``ratio`` nodes and at every new root whose predecessor cluster
+is not empty. Implemented with an explicit stack (no recursion limit), O(n + e).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _check_ratio(ratio) -> int:
+    if int(ratio) != ratio or ratio < 1:
+        raise ValueError(f"pooling ratio must be an integer >= 1, got {ratio}")
+    return int(ratio)
+
+
+def symmetric_csr(edge_index: np.ndarray, num_nodes: int, material: np.ndarray | None = None):
+    """Sorted, duplicate-free neighbour lists (both directions) as (indptr, indices); edges between
+    nodes of different material are dropped."""
+    edge_index = np.asarray(edge_index)
+    if edge_index.ndim != 2 or edge_index.shape[0] != 2:
+        raise ValueError(f"edge_index must have shape (2, E), got {edge_index.shape}")
+    if edge_index.size and (edge_index.min() < 0 or edge_index.max() >= num_nodes):
+        raise ValueError(f"edge_index refers to node {int(edge_index.max())} of only {num_nodes}")
+    src = np.concatenate([edge_index[0], edge_index[1]]).astype(np.int64)
+    dst = np.concatenate([edge_index[1], edge_index[0]]).astype(np.int64)
+    keep = src != dst
+    if material is not None:
+        keep &= material[src] == material[dst]
+    src, dst = src[keep], dst[keep]
+    key = np.unique(src * num_nodes + dst)
+    src, dst = key // num_nodes, key % num_nodes
+    indptr = np.zeros(num_nodes + 1, np.int64)
+    np.cumsum(np.bincount(src, minlength=num_nodes), out=indptr[1:])
+    return indptr, dst
+
+
+def dfs_clusters(edge_index, num_nodes: int, ratio: int, material=None) -> np.ndarray:
+    """Cluster id (0..K-1, int64) of every node, exactly as Algorithm 1.
+
+    Args:
+        edge_index: (2, E) undirected edges, either direction or both.
+        num_nodes: n.
+        ratio: pooling ratio p >= 1 (maximum cluster size).
+        material: optional [n] material ids; clusters never mix materials.
+    """
+    ratio = _check_ratio(ratio)
+    if num_nodes <= 0:
+        raise ValueError("cannot pool an empty graph (num_nodes = 0)")
+    if material is not None:
+        material = np.asarray(material)
+        if material.shape != (num_nodes,):
+            raise ValueError(f"material must have shape ({num_nodes},), got {material.shape}")
+    indptr, indices = symmetric_csr(edge_index, num_nodes, material)
+    # plain Python lists: element access on them is several times faster than on NumPy arrays
+    nxt = indptr[:-1].tolist()
+    end = indptr[1:].tolist()
+    nbr = indices.tolist()
+    visited = bytearray(num_nodes)
+    clusters = [0] * num_nodes
+    cid, cnt, used = -1, 0, True  # "c.count(cid) > 0" holds initially: c is all -1
+    for root in range(num_nodes):
+        if visited[root]:
+            continue
+        if used:
+            cid, cnt, used = cid + 1, 0, False
+        visited[root] = 1
+        clusters[root] = cid
+        used = True
+        cnt += 1
+        if cnt >= ratio:
+            cid, cnt, used = cid + 1, 0, False
+        stack = [root]
+        while stack:
+            v = stack[-1]
+            p, e = nxt[v], end[v]
+            while p < e and visited[nbr[p]]:
+                p += 1
+            if p == e:
+                nxt[v] = p
+                stack.pop()
+                continue
+            u = nbr[p]
+            nxt[v] = p + 1
+            visited[u] = 1
+            clusters[u] = cid
+            used = True
+            cnt += 1
+            if cnt >= ratio:
+                cid, cnt, used = cid + 1, 0, False
+            stack.append(u)
+    return np.asarray(clusters, dtype=np.int64)
+
+
+def coarsen_edges(edge_index: np.ndarray, clusters: np.ndarray):
+    """Cluster-to-cluster edges of a directed edge list, without self loops.
+
+    Returns ``(coarse_edge_index [2, E'], edge_map [E])`` where ``edge_map`` gives each fine edge's
+    coarse edge (or -1 for an edge inside one cluster). Both directions are kept if given.
+    """
+    cs, ct = clusters[edge_index[0]], clusters[edge_index[1]]
+    k = int(clusters.max()) + 1 if clusters.size else 0
+    inter = cs != ct
+    key = cs * k + ct
+    unique, inverse = np.unique(key[inter], return_inverse=True)
+    edge_map = np.full(edge_index.shape[1], -1, np.int64)
+    edge_map[inter] = inverse
+    return np.stack([unique // k, unique % k]).astype(np.int64), edge_map
+
+
+def cluster_material(clusters: np.ndarray, material: np.ndarray) -> np.ndarray:
+    out = np.empty(int(clusters.max()) + 1, material.dtype)
+    out[clusters] = material
+    return out
+
+
+def build_hierarchy(edge_index: np.ndarray, num_nodes: int, ratios, material=None) -> list[np.ndarray]:
+    """Cluster vectors of every pooling stage (one ratio per stage), computed once per mesh.
+
+    Stage i pools the graph of stage i-1 (its coarse cluster-to-cluster edges) with ``ratios[i]``.
+    """
+    levels = []
+    edges, n, mat = np.asarray(edge_index), num_nodes, None if material is None else np.asarray(material)
+    for ratio in ratios:
+        c = dfs_clusters(edges, n, ratio, mat)
+        levels.append(c)
+        edges, _ = coarsen_edges(edges, c)
+        n = int(c.max()) + 1
+        if mat is not None:
+            mat = cluster_material(c, mat)
+    return levels
+
+
+def pooled_levels(edge_index: np.ndarray, hierarchy: list[np.ndarray]) -> list[dict]:
+    """For a (possibly time-dependent) level-0 edge list, the coarse edges and edge maps of each stage."""
+    out = []
+    edges = np.asarray(edge_index, np.int64)
+    for clusters in hierarchy:
+        coarse, edge_map = coarsen_edges(edges, clusters)
+        out.append({"clusters": clusters, "num_coarse": int(clusters.max()) + 1, "edge_map": edge_map,
+                    "coarse_edge_index": coarse})
+        edges = coarse
+    return out

@@ -1,0 +1,45 @@
+"""Models from the ``model`` section of a config; parameter counts and receptive fields."""
+from __future__ import annotations
+
+import math
+
+from .mgn import MeshGraphNet
+from .sgunet import SguNet
+
+MODEL_KEYS = {"sgunet": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "gunet_steps", "ratios"},
+              "mgn": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "processor_steps"}}
+
+
+def build_model(cfg: dict):
+    """cfg: {type: sgunet|mgn, dim, latent, hidden_layers, encoder_steps, gunet_steps + ratios | processor_steps}."""
+    kind = cfg.get("type")
+    if kind not in MODEL_KEYS:
+        raise ValueError(f"model.type must be 'sgunet' or 'mgn', got {kind!r}")
+    missing = MODEL_KEYS[kind] - set(cfg)
+    if missing:
+        raise ValueError(f"model config lacks {sorted(missing)} for type '{kind}'")
+    common = dict(dim=cfg["dim"], latent=cfg["latent"], encoder_steps=cfg["encoder_steps"],
+                  hidden_layers=cfg["hidden_layers"])
+    if kind == "sgunet":
+        ratios = [int(r) for r in cfg["ratios"]]
+        if any(r < 1 for r in ratios):
+            raise ValueError(f"model.ratios must be >= 1, got {ratios}")
+        return SguNet(gunet_steps=cfg["gunet_steps"], ratios=ratios, **common)
+    return MeshGraphNet(processor_steps=cfg["processor_steps"], **common)
+
+
+def receptive_field(cfg: dict) -> int:
+    """Mesh receptive field (appendix B.3): MGN m_enc + m_proc; SguNet
+    m_enc + (m_GU + 1)(prod p_i + 1) - 2."""
+    if cfg["type"] == "mgn":
+        return cfg["encoder_steps"] + cfg["processor_steps"]
+    return cfg["encoder_steps"] + (cfg["gunet_steps"] + 1) * (math.prod(cfg["ratios"]) + 1) - 2
+
+
+def parameter_count(model) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+def message_passing_steps(cfg: dict) -> int:
+    return cfg["encoder_steps"] + (cfg["processor_steps"] if cfg["type"] == "mgn"
+                                   else cfg["gunet_steps"] * (2 * len(cfg["ratios"]) + 1))

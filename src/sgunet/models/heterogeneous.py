@@ -1,0 +1,75 @@
+"""Heterogeneous encoder and decoder shared by SguNet and MeshGraphNets (section 3.3).
+
+Encoder: MLPs map raw node/edge features to the latent size; Processors M->M, E->E and M->E
+turn the heterogeneous graph into the element-node graph G^E. Decoder: MLP on element nodes,
+one E->M Graph-Net block, MLP on mesh nodes (no LayerNorm on the output MLPs).
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .layers import MLP, GraphNetBlock, Processor
+
+EDGE_INPUTS = ("mm", "ee", "contact", "me", "em")
+
+
+def feature_sizes(dim: int, num_node_types: int = 4) -> dict:
+    """Raw feature widths for a d-dimensional mesh (see ``sgunet.graph.hetero``)."""
+    return {"mesh": num_node_types + 2 * dim, "elem": 2 + dim, "edge": 2 * dim + 2, "out": dim}
+
+
+class Encoder(nn.Module):
+    def __init__(self, dim: int, latent: int, steps: int, hidden_layers: int = 2):
+        super().__init__()
+        sizes = feature_sizes(dim)
+        self.mesh_mlp = MLP(sizes["mesh"], latent, latent, hidden_layers)
+        self.elem_mlp = MLP(sizes["elem"], latent, latent, hidden_layers)
+        self.edge_mlps = nn.ModuleDict({k: MLP(sizes["edge"], latent, latent, hidden_layers) for k in EDGE_INPUTS})
+        self.mesh_processor = Processor(steps, latent, hidden_layers)
+        self.elem_processor = Processor(steps, latent, hidden_layers)
+        self.mesh_to_elem = Processor(steps, latent, hidden_layers)
+
+    def forward(self, batch, inputs: dict):
+        """``inputs``: normalised x_mesh [N, F_M], x_elem [C, F_E], edge_attr {set: [E, F]}.
+        Returns latents h_mesh [N, L], h_elem [C, L], e_elem [E_ee + E_contact, L], e_em [E_em, L]."""
+        e = {k: self.edge_mlps[k](inputs["edge_attr"][k]) for k in EDGE_INPUTS}
+        h_mesh = self.mesh_mlp(inputs["x_mesh"])
+        h_elem = self.elem_mlp(inputs["x_elem"])
+        h_mesh, _ = self.mesh_processor(h_mesh, h_mesh, batch.edges["mm"], e["mm"], same_set=True)
+        e_elem = torch.cat([e["ee"], e["contact"]], dim=0)
+        h_elem, e_elem = self.elem_processor(h_elem, h_elem, batch.elem_edge_index, e_elem, same_set=True)
+        h_elem, _ = self.mesh_to_elem(h_mesh, h_elem, batch.edges["me"], e["me"], same_set=False)
+        return h_mesh, h_elem, e_elem, e["em"]
+
+
+class Decoder(nn.Module):
+    def __init__(self, dim: int, latent: int, hidden_layers: int = 2):
+        super().__init__()
+        self.elem_mlp = MLP(latent, dim, latent, hidden_layers, layer_norm=False)
+        self.elem_to_mesh = GraphNetBlock(latent, hidden_layers)
+        self.mesh_mlp = MLP(latent, dim, latent, hidden_layers, layer_norm=False)
+
+    def forward(self, batch, h_mesh, h_elem, e_em):
+        """-> (normalised Delta x of mesh nodes [N, d], of element nodes [C, d])."""
+        out_elem = self.elem_mlp(h_elem)
+        h_mesh, _ = self.elem_to_mesh(h_elem, h_mesh, batch.edges["em"], e_em)
+        return self.mesh_mlp(h_mesh), out_elem
+
+
+class MeshSimulator(nn.Module):
+    """Encoder -> ``process`` (GUnet or flat Processor on G^E) -> Decoder."""
+
+    def __init__(self, dim: int, latent: int, encoder_steps: int, hidden_layers: int = 2):
+        super().__init__()
+        self.dim, self.latent = dim, latent
+        self.encoder = Encoder(dim, latent, encoder_steps, hidden_layers)
+        self.decoder = Decoder(dim, latent, hidden_layers)
+
+    def process(self, batch, h_elem, e_elem):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def forward(self, batch, inputs: dict):
+        h_mesh, h_elem, e_elem, e_em = self.encoder(batch, inputs)
+        h_elem = self.process(batch, h_elem, e_elem)
+        return self.decoder(batch, h_mesh, h_elem, e_em)

@@ -1,0 +1,80 @@
+"""Building blocks: MLP, typed Graph-Net block, Processor, and scatter/pooling helpers."""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def scatter_sum(src: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
+    """Sum rows of ``src`` [E, F] into ``size`` rows by ``index`` [E]."""
+    out = src.new_zeros((size, src.shape[1]))
+    return out.index_add_(0, index, src)
+
+
+def scatter_mean(src: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
+    total = scatter_sum(src, index, size)
+    count = torch.zeros(size, dtype=src.dtype, device=src.device).index_add_(
+        0, index, torch.ones_like(index, dtype=src.dtype))
+    return total / count.clamp(min=1).unsqueeze(1)
+
+
+class MLP(nn.Module):
+    """``hidden_layers`` ReLU layers of width ``hidden`` then a linear output, optionally LayerNorm
+    (MeshGraphNets: LayerNorm everywhere except on decoders)."""
+
+    def __init__(self, in_dim: int, out_dim: int, hidden: int, hidden_layers: int = 2, layer_norm: bool = True):
+        super().__init__()
+        dims = [in_dim] + [hidden] * hidden_layers + [out_dim]
+        self.linears = nn.ModuleList(nn.Linear(a, b) for a, b in zip(dims[:-1], dims[1:]))
+        self.norm = nn.LayerNorm(out_dim) if layer_norm else None
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.forward_after_first(self.linears[0](x))
+
+    def forward_after_first(self, h: torch.Tensor) -> torch.Tensor:
+        """Continue from the first layer's pre-activation (used by the split edge update)."""
+        for lin in self.linears[1:]:
+            h = lin(torch.relu(h))
+        return self.norm(h) if self.norm is not None else h
+
+
+class GraphNetBlock(nn.Module):
+    """Message passing along one typed edge set src -> tgt (section 3.3).
+
+    e_ij <- e_ij + f_e(x_src_i | x_tgt_j | e_ij);  x_tgt_j <- x_tgt_j + f_n(x_tgt_j | sum_i e_ij).
+    The first edge-MLP layer is applied per node and gathered to edges (same result as on the
+    concatenation, fewer FLOPs: PhysicsNeMo's "concat trick").
+    """
+
+    def __init__(self, latent: int, hidden_layers: int = 2):
+        super().__init__()
+        self.latent = latent
+        self.edge_mlp = MLP(3 * latent, latent, latent, hidden_layers)
+        self.node_mlp = MLP(2 * latent, latent, latent, hidden_layers)
+
+    def forward(self, x_src: torch.Tensor, x_tgt: torch.Tensor, edge_index: torch.Tensor, e: torch.Tensor):
+        """x_src [S, L], x_tgt [T, L], edge_index [2, E], e [E, L] -> (x_tgt [T, L], e [E, L])."""
+        lat = self.latent
+        first = self.edge_mlp.linears[0]
+        w = first.weight
+        h = (nn.functional.linear(x_src, w[:, :lat])[edge_index[0]]
+             + nn.functional.linear(x_tgt, w[:, lat:2 * lat])[edge_index[1]]
+             + nn.functional.linear(e, w[:, 2 * lat:], first.bias))
+        e = e + self.edge_mlp.forward_after_first(h)
+        agg = scatter_sum(e, edge_index[1], x_tgt.shape[0])
+        x_tgt = x_tgt + self.node_mlp(torch.cat([x_tgt, agg], dim=1))
+        return x_tgt, e
+
+
+class Processor(nn.Module):
+    """``steps`` Graph-Net blocks in sequence, no shared weights."""
+
+    def __init__(self, steps: int, latent: int, hidden_layers: int = 2):
+        super().__init__()
+        self.blocks = nn.ModuleList(GraphNetBlock(latent, hidden_layers) for _ in range(steps))
+
+    def forward(self, x_src, x_tgt, edge_index, e, same_set: bool):
+        """Homogeneous (``same_set``: source = target nodes, updated together) or bipartite flow."""
+        for block in self.blocks:
+            x_tgt, e = block(x_tgt if same_set else x_src, x_tgt, edge_index, e)
+        return x_tgt, e

@@ -1,0 +1,16 @@
+"""MeshGraphNets baseline as the paper configures it: the heterogeneous encoder and decoder of
+SguNet around a flat Processor of m Graph-Net blocks on the element graph."""
+from __future__ import annotations
+
+from .heterogeneous import MeshSimulator
+from .layers import Processor
+
+
+class MeshGraphNet(MeshSimulator):
+    def __init__(self, dim: int, latent: int, encoder_steps: int, processor_steps: int, hidden_layers: int = 2):
+        super().__init__(dim, latent, encoder_steps, hidden_layers)
+        self.processor = Processor(processor_steps, latent, hidden_layers)
+
+    def process(self, batch, h_elem, e_elem):
+        h, _ = self.processor(h_elem, h_elem, batch.elem_edge_index, e_elem, same_set=True)
+        return h

@@ -1,0 +1,51 @@
+"""SguNet: heterogeneous encoder, GUnet of L stages with DFS pooling, decoder (section 3.3).
+
+GUnet stage i: Pr^E_i on level i-1, Down_i (mean of node and edge latents per cluster), ...,
+bottom Processor, then Up_i (copy each cluster's latent back to its members), Pr^D_i.
+Skip connection: the latent entering Up_i is added to the latent that left Pr^E_i, and the
+level's edge latents are restored from Pr^E_i. An additive skip has no weights, so stages of
+models with different numbers of stages stay shape-compatible for transfer.
+"""
+from __future__ import annotations
+
+from torch import nn
+
+from .heterogeneous import MeshSimulator
+from .layers import Processor, scatter_mean
+
+
+class GUnet(nn.Module):
+    def __init__(self, ratios, steps: int, latent: int, hidden_layers: int = 2):
+        super().__init__()
+        self.ratios = list(ratios)
+        self.down_processors = nn.ModuleList(Processor(steps, latent, hidden_layers) for _ in self.ratios)
+        self.up_processors = nn.ModuleList(Processor(steps, latent, hidden_layers) for _ in self.ratios)
+        self.bottom = Processor(steps, latent, hidden_layers)
+
+    def forward(self, levels, h, edge_index, e):
+        """h [C, L] element latents, edge_index [2, E], e [E, L]; ``levels`` from the batch."""
+        if len(levels) != len(self.ratios):
+            raise ValueError(f"the batch has {len(levels)} pooled levels, the model expects {len(self.ratios)} "
+                             f"(pooling ratios {self.ratios}); rebuild the data with the model's ratios")
+        skips = []
+        for down, level in zip(self.down_processors, levels):
+            h, e = down(h, h, edge_index, e, same_set=True)
+            skips.append((h, e, edge_index))
+            h = scatter_mean(h, level["clusters"], level["num_coarse"])
+            valid = level["edge_map"] >= 0
+            e = scatter_mean(e[valid], level["edge_map"][valid], level["coarse_edge_index"].shape[1])
+            edge_index = level["coarse_edge_index"]
+        h, _ = self.bottom(h, h, edge_index, e, same_set=True)
+        for up, level, (h_skip, e_skip, ei) in reversed(list(zip(self.up_processors, levels, skips))):
+            h = h_skip + h[level["clusters"]]
+            h, _ = up(h, h, ei, e_skip, same_set=True)
+        return h
+
+
+class SguNet(MeshSimulator):
+    def __init__(self, dim: int, latent: int, encoder_steps: int, gunet_steps: int, ratios, hidden_layers: int = 2):
+        super().__init__(dim, latent, encoder_steps, hidden_layers)
+        self.gunet = GUnet(ratios, gunet_steps, latent, hidden_layers)
+
+    def process(self, batch, h_elem, e_elem):
+        return self.gunet(batch.levels, h_elem, batch.elem_edge_index, e_elem)

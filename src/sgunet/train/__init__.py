@@ -1,0 +1,1 @@
+"""Training, rollout evaluation, metrics and checkpoints."""

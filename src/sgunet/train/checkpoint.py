@@ -1,0 +1,62 @@
+"""Checkpoints: written atomically, loadable with ``torch.load(weights_only=True)``, checked against
+the architecture they are loaded into."""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import torch
+
+
+class CheckpointError(ValueError):
+    pass
+
+
+def save_checkpoint(path, state: dict) -> None:
+    """``state``: tensors, state dicts and JSON-able values (the config is stored as JSON text)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = dict(state)
+    if "config" in state:
+        state["config"] = json.dumps(state["config"])
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    os.close(fd)
+    try:
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def load_checkpoint(path) -> dict:
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - torch raises many kinds for a bad file
+        raise CheckpointError(f"{path}: not a readable checkpoint ({exc})") from exc
+    if not isinstance(state, dict) or "model" not in state or "config" not in state:
+        raise CheckpointError(f"{path}: not an sgunet checkpoint (needs 'model' and 'config' entries)")
+    state["config"] = json.loads(state["config"])
+    return state
+
+
+def check_compatible(module: torch.nn.Module, state_dict: dict, source: str) -> None:
+    """Raise naming every missing, unexpected or differently shaped tensor."""
+    own = module.state_dict()
+    missing = sorted(set(own) - set(state_dict))
+    unexpected = sorted(set(state_dict) - set(own))
+    shapes = sorted(k for k in set(own) & set(state_dict) if tuple(own[k].shape) != tuple(state_dict[k].shape))
+    if missing or unexpected or shapes:
+        lines = [f"{source}: checkpoint does not match this architecture"]
+        if missing:
+            lines.append(f"  missing tensors ({len(missing)}): {', '.join(missing[:8])}{' ...' if len(missing) > 8 else ''}")
+        if unexpected:
+            lines.append(f"  unexpected tensors ({len(unexpected)}): {', '.join(unexpected[:8])}"
+                         f"{' ...' if len(unexpected) > 8 else ''}")
+        for k in shapes[:8]:
+            lines.append(f"  {k}: checkpoint {tuple(state_dict[k].shape)} vs model {tuple(own[k].shape)}")
+        raise CheckpointError("\n".join(lines))

@@ -1,0 +1,39 @@
+"""A model plus its normalisers: the loss of appendix C.2 and the next-step prediction."""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ..data.normalization import GraphNormalizers
+from ..models import build_model
+from ..models.heterogeneous import feature_sizes
+
+
+class LearnedSimulator(nn.Module):
+    def __init__(self, model_cfg: dict, loss_on_elements: bool = True):
+        super().__init__()
+        self.model = build_model(model_cfg)
+        self.normalizers = GraphNormalizers(feature_sizes(model_cfg["dim"]))
+        self.loss_on_elements = loss_on_elements
+
+    def forward(self, batch, accumulate: bool = False) -> torch.Tensor:
+        """Training loss: MSE of normalised Delta x over non-kinematic V^M (and V^E)."""
+        inputs = self.normalizers.inputs(batch, accumulate)
+        if accumulate:
+            self.normalizers.target_mesh.accumulate(batch.target_mesh[batch.mask_mesh])
+            self.normalizers.target_elem.accumulate(batch.target_elem[batch.mask_elem])
+        pred_mesh, pred_elem = self.model(batch, inputs)
+        err_mesh = (pred_mesh - self.normalizers.target_mesh(batch.target_mesh)) ** 2
+        total = err_mesh[batch.mask_mesh].sum()
+        count = batch.mask_mesh.sum()
+        if self.loss_on_elements:
+            err_elem = (pred_elem - self.normalizers.target_elem(batch.target_elem)) ** 2
+            total = total + err_elem[batch.mask_elem].sum()
+            count = count + batch.mask_elem.sum()
+        return total / count.clamp(min=1)
+
+    @torch.no_grad()
+    def predict_delta(self, batch) -> torch.Tensor:
+        """Delta x of mesh nodes in data units [N, d]."""
+        pred_mesh, _ = self.model(batch, self.normalizers.inputs(batch))
+        return self.normalizers.target_mesh.inverse(pred_mesh)
