@@ -1,0 +1,265 @@
+"""The ``sgunet`` command line: info, generate, export, convert, train, finetune, evaluate, render, demo."""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+log = logging.getLogger("sgunet")
+
+
+def _setup_logging(out: Path | None = None, verbose: bool = False):
+    handlers = [logging.StreamHandler(sys.stderr)]
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(out / "sgunet.log"))
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO, handlers=handlers, force=True,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+
+
+# ------------------------------------------------------------------ info
+def cmd_info(args):
+    from .config import load_config
+    from .models import build_model, parameter_count, receptive_field
+    from .models.factory import message_passing_steps
+
+    cfg = load_config(args.config, args.override)
+    m = cfg["model"]
+    info = {"name": cfg.get("name"), "model": m["type"], "parameters": parameter_count(build_model(m)),
+            "receptive_field": receptive_field(m), "message_passing_steps": message_passing_steps(m),
+            "paper_parameters": cfg.get("paper", {}).get("table1_parameters"),
+            "paper_receptive_field": cfg.get("paper", {}).get("table1_receptive_field"),
+            "batch_size": cfg["train"]["batch_size"]}
+    if args.json:
+        print(json.dumps(info, indent=2))
+    else:
+        for k, v in info.items():
+            print(f"{k:24s} {v}")
+
+
+# ------------------------------------------------------------------ data
+def _parse_counts(args):
+    from .data.generate import default_split_counts
+
+    if args.split:
+        return {args.split: args.num}
+    return default_split_counts(args.scenario, args.num)
+
+
+def cmd_generate(args):
+    from .data.generate import generate
+
+    out = Path(args.out)
+    _setup_logging(out)
+    counts = _parse_counts(args)
+    options = json.loads(args.options) if args.options else {}
+    summary = generate(args.scenario, out, counts, seed=args.seed, workers=args.workers, backend=args.backend,
+                       steps=args.steps, options=options, ray_address=args.ray_address)
+    print(json.dumps(summary, indent=2))
+    return 0 if summary["failed"] == 0 else 1
+
+
+def cmd_export(args):
+    from .data.export import export_trajectory
+    from .data.storage import TrajectoryStore
+
+    traj = TrajectoryStore(args.data).load(args.split, args.traj)
+    for p in export_trajectory(traj, args.out, args.format):
+        print(p)
+
+
+def cmd_convert(args):
+    from .data.formats import convert
+
+    print(json.dumps(convert(args.source, args.out, args.format), indent=2))
+
+
+# ------------------------------------------------------------------ training
+def _train_common(args, prepare=None):
+    from .config import load_config
+    from .train.loop import train
+
+    cfg = load_config(args.config, args.override)
+    out = Path(args.out)
+    _setup_logging(out)
+    summary = train(cfg, args.data, out, steps=args.steps, seed=args.seed, fraction=args.fraction,
+                    resume=args.resume, prepare=prepare)
+    print(json.dumps({k: summary[k] for k in ("best_valid_rmse", "steps", "wall_time_s", "train_trajectories")}, indent=2))
+
+
+def cmd_train(args):
+    _train_common(args)
+
+
+def cmd_finetune(args):
+    from .config import load_config
+    from .train.finetune import make_prepare
+    from .transfer.mapping import format_report
+
+    cfg = load_config(args.config, args.override)
+    mapping = args.mapping or cfg.get("transfer", {}).get("mapping", "uniform")
+    l2sp = args.l2sp if args.l2sp is not None else cfg.get("transfer", {}).get("l2sp", 0.0)
+    prepare = make_prepare(args.pretrained, mapping, l2sp, args.keep_io or cfg.get("transfer", {}).get("keep_io", False))
+    if args.dry_run:
+        from .train.simulator import LearnedSimulator
+
+        _, report = prepare(LearnedSimulator(cfg["model"]))
+        print(format_report(report["tensors"]))
+        return
+    _train_common(args, prepare)
+    out = Path(args.out)
+    summary = json.loads((out / "summary.json").read_text())
+    (out / "transfer_report.txt").write_text(format_report(summary["transfer"]["tensors"]) + "\n")
+
+
+# ------------------------------------------------------------------ evaluation
+def cmd_evaluate(args):
+    from .train.evaluate import evaluate_run
+
+    result = evaluate_run(args.run, args.data, args.split, args.checkpoint, args.steps, args.limit)
+    Path(args.run, f"eval_{args.split}.json").write_text(json.dumps(result, indent=2))
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    for k, v in result["summary"].items():
+        print(f"{k:20s} {v['mean']:.6g} ± {v['std']:.2g}  (n={v['n']})")
+
+
+def cmd_render(args):
+    from .data.dataset import TrajectoryDataset
+    from .data.export import export_trajectory
+    from .train.evaluate import load_run
+    from .train.loop import ratios_of
+    from .train.rollout import rollout
+    from .viz.render import animate, compare_frames
+
+    runs = args.run
+    truth_rows, preds = None, {}
+    for run in runs:
+        sim, cfg = load_run(Path(run))
+        ds = TrajectoryDataset(args.data, args.split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"])
+        k = int(list(ds.positions).index(args.traj))
+        traj = ds.trajectory(k)
+        pred, _ = rollout(sim, traj, ds.topology(k), cfg["data"]["contact_radius"])
+        preds[Path(run).name] = pred
+        truth_rows = traj
+    rows = {**preds, "ground truth": truth_rows["world_pos"].astype(float)}
+    last = len(truth_rows["world_pos"]) - 1
+    steps = args.steps or sorted({last // 2, last})
+    out = Path(args.out)
+    print(compare_frames(rows, truth_rows["cells"], truth_rows["mesh_pos"], steps, out.with_suffix(".png")))
+    if args.gif:
+        print(animate(rows, truth_rows["cells"], truth_rows["mesh_pos"], out.with_suffix(".gif"),
+                      stride=max(1, last // 40)))
+    if args.vtk:
+        first = next(iter(preds.values()))
+        export_trajectory({**truth_rows, "world_pos": first}, out.with_suffix(".xdmf"),
+                          extra_point_data={"error": first - truth_rows["world_pos"]})
+
+
+def cmd_demo(args):
+    from .demo import run_demo
+
+    run_demo(Path(args.out), minutes=args.minutes)
+
+
+# ------------------------------------------------------------------ parser
+def build_parser():
+    p = argparse.ArgumentParser(prog="sgunet", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("info", help="parameter count and mesh receptive field of a config")
+    s.add_argument("config")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("override", nargs="*", help="section.key=value")
+    s.set_defaults(fn=cmd_info)
+
+    s = sub.add_parser("generate", help="generate an FEA data set")
+    s.add_argument("scenario", choices=["deformable_plate", "deforming_plate", "abcd"])
+    s.add_argument("--out", required=True)
+    s.add_argument("--num", type=int, required=True, help="trajectories (split by the scenario's ratios)")
+    s.add_argument("--split", help="put all --num trajectories in this split")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--workers", type=int, default=1)
+    s.add_argument("--backend", choices=["local", "ray"], default="local")
+    s.add_argument("--ray-address", help="address of a running Ray cluster (default: start a local one)")
+    s.add_argument("--steps", type=int, help="load steps per trajectory (default: the scenario's)")
+    s.add_argument("--options", help='JSON of extra scenario arguments, e.g. \'{"pool_size": 40}\'')
+    s.set_defaults(fn=cmd_generate)
+
+    s = sub.add_parser("export", help="write a trajectory as XDMF or VTK for ParaView")
+    s.add_argument("--data", required=True)
+    s.add_argument("--split", default="train")
+    s.add_argument("--traj", type=int, default=0)
+    s.add_argument("--format", choices=["xdmf", "vtk"], default="xdmf")
+    s.add_argument("--out", required=True)
+    s.set_defaults(fn=cmd_export)
+
+    s = sub.add_parser("convert", help="convert a DeepMind (tfrecord) or GGNS (pickle) data set to HDF5")
+    s.add_argument("source")
+    s.add_argument("--format", choices=["deepmind", "ggns"], required=True)
+    s.add_argument("--out", required=True)
+    s.set_defaults(fn=cmd_convert)
+
+    for name, fn in (("train", cmd_train), ("finetune", cmd_finetune)):
+        s = sub.add_parser(name, help=f"{name} a model")
+        s.add_argument("config")
+        s.add_argument("override", nargs="*", help="section.key=value")
+        s.add_argument("--data", required=True)
+        s.add_argument("--out", required=True)
+        s.add_argument("--steps", type=int)
+        s.add_argument("--seed", type=int)
+        s.add_argument("--fraction", type=int, default=1, help="keep 1/K of the training trajectories")
+        s.add_argument("--resume", action="store_true")
+        if name == "finetune":
+            s.add_argument("--pretrained", required=True, help="checkpoint path or shipped name (abcd-mini)")
+            s.add_argument("--mapping", choices=["uniform", "first-n"])
+            s.add_argument("--l2sp", type=float)
+            s.add_argument("--keep-io", action="store_true", help="keep encoder/decoder MLPs when shapes match")
+            s.add_argument("--dry-run", action="store_true", help="print the transfer report and stop")
+        s.set_defaults(fn=fn)
+
+    s = sub.add_parser("evaluate", help="rollout RMSE of a run")
+    s.add_argument("run")
+    s.add_argument("--data", required=True)
+    s.add_argument("--split", default="test")
+    s.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    s.add_argument("--steps", type=int)
+    s.add_argument("--limit", type=int)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(fn=cmd_evaluate)
+
+    s = sub.add_parser("render", help="prediction vs ground truth pictures")
+    s.add_argument("run", nargs="+")
+    s.add_argument("--data", required=True)
+    s.add_argument("--split", default="test")
+    s.add_argument("--traj", type=int, default=0)
+    s.add_argument("--steps", type=int, nargs="*")
+    s.add_argument("--gif", action="store_true")
+    s.add_argument("--vtk", action="store_true")
+    s.add_argument("--out", required=True)
+    s.set_defaults(fn=cmd_render)
+
+    s = sub.add_parser("demo", help="small end-to-end run on generated 2D plates")
+    s.add_argument("--out", default="results/demo")
+    s.add_argument("--minutes", type=float, default=8.0, help="training budget for both models together")
+    s.set_defaults(fn=cmd_demo)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    if not logging.getLogger().handlers:
+        _setup_logging()
+    try:
+        code = args.fn(args)
+    except (ValueError, FileNotFoundError, OSError) as exc:
+        log.error("%s", exc)
+        sys.exit(2)
+    sys.exit(code or 0)
+
+
+if __name__ == "__main__":
+    main()

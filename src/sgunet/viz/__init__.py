@@ -1,0 +1,1 @@
+"""Pictures: rollouts next to ground truth (PNG, GIF) and validation curves."""

@@ -1,0 +1,99 @@
+"""Matplotlib renderings in the style of the paper's figures: meshes coloured by displacement
+magnitude, prediction next to ground truth, and validation-RMSE curves."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+
+from ..mesh import boundary_facets  # noqa: E402
+
+
+def _draw(ax, x, cells, color, vmax, cmap="viridis"):
+    if x.shape[1] == 2:
+        ax.tripcolor(x[:, 0], x[:, 1], cells, color, shading="gouraud", vmin=0, vmax=vmax, cmap=cmap)
+        ax.triplot(x[:, 0], x[:, 1], cells, lw=0.2, color="k", alpha=0.4)
+        ax.set_aspect("equal")
+        ax.axis("off")
+        return
+    faces = boundary_facets(cells)
+    polys = Poly3DCollection(x[faces], cmap=cmap, linewidths=0.05, edgecolors="k")
+    polys.set_array(color[faces].mean(axis=1))
+    polys.set_clim(0, vmax)
+    ax.add_collection3d(polys)
+    lo, hi = x.min(0), x.max(0)
+    ax.set_xlim(lo[0], hi[0]); ax.set_ylim(lo[1], hi[1]); ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(np.maximum(hi - lo, 1e-9))
+    ax.axis("off")
+
+
+def compare_frames(rows: dict, cells, mesh_pos, steps, out, title=""):
+    """``rows``: {label: positions [T, N, d]}; one column per label, one row per step; PNG."""
+    d = mesh_pos.shape[1]
+    labels = list(rows)
+    vmax = max(float(np.linalg.norm(p[s] - mesh_pos, axis=1).max()) for p in rows.values() for s in steps) or 1.0
+    fig = plt.figure(figsize=(3.2 * len(labels), 3.0 * len(steps)))
+    for r, s in enumerate(steps):
+        for c, label in enumerate(labels):
+            ax = fig.add_subplot(len(steps), len(labels), r * len(labels) + c + 1,
+                                 projection="3d" if d == 3 else None)
+            x = rows[label][s]
+            _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax)
+            ax.set_title(f"{label}, t={s}", fontsize=9)
+    sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(0, vmax))
+    fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="displacement magnitude")
+    if title:
+        fig.suptitle(title)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return Path(out)
+
+
+def animate(rows: dict, cells, mesh_pos, out, fps: int = 10, stride: int = 1):
+    """GIF of all labels side by side over time."""
+    d = mesh_pos.shape[1]
+    labels = list(rows)
+    num = len(next(iter(rows.values())))
+    vmax = max(float(np.linalg.norm(p - mesh_pos, axis=2).max()) for p in rows.values()) or 1.0
+    fig = plt.figure(figsize=(3.2 * len(labels), 3.2))
+    axes = [fig.add_subplot(1, len(labels), i + 1, projection="3d" if d == 3 else None) for i in range(len(labels))]
+
+    def frame(t):
+        for ax, label in zip(axes, labels):
+            ax.clear()
+            x = rows[label][t]
+            _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax)
+            ax.set_title(f"{label}, t={t}", fontsize=9)
+
+    anim = FuncAnimation(fig, frame, frames=range(0, num, stride))
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    anim.save(out, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return Path(out)
+
+
+def validation_curves(runs: dict, out, title="validation rollout RMSE"):
+    """``runs``: {label: [(step, rmse), ...]}; one line per run, log-scale RMSE."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for label, points in runs.items():
+        if points:
+            s, r = zip(*points)
+            ax.plot(s, r, marker="o", ms=3, label=label)
+    ax.set_xlabel("training step")
+    ax.set_ylabel("rollout RMSE")
+    ax.set_yscale("log")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return Path(out)
