@@ -50,13 +50,13 @@ class QuasiStaticSolver:
         fixed: bool [N] (or [N, d]) of prescribed degrees of freedom (clamped or driven nodes).
         terms: extra energy terms (see ``contact``).
         tol: Newton stops when the largest update is below ``tol`` x the mesh bounding-box diagonal
-            (or the out-of-balance force is below 1e-6 x the stiffest modulus x diagonal^(d-1)).
+            (or the out-of-balance force has dropped below ``force_rtol`` x its value at the start).
         penetration_tol: largest accepted obstacle penetration (absolute length).
     """
 
     def __init__(self, elastic: NeoHookean, fixed: np.ndarray, terms: Sequence = (), linear_solver: str = "auto",
                  tol: float = 1e-6, max_iter: int = 60, penetration_tol: float = np.inf, max_cuts: int = 6,
-                 max_stiffenings: int = 4):
+                 max_stiffenings: int = 4, force_rtol: float = 1e-6):
         self.elastic = elastic
         d = elastic.dim
         fixed = np.asarray(fixed, bool)
@@ -68,9 +68,7 @@ class QuasiStaticSolver:
         self.pattern.set_free(self.free)
         self.solve_linear = make_linear_solver(linear_solver)
         self.scale = float(np.linalg.norm(np.ptp(elastic.rest, axis=0)))
-        # out-of-balance force counted as equilibrium: tiny against the stiffest cell's force scale
-        self.force_tol = 1e-6 * float(np.max(np.abs(elastic.mu) + np.abs(elastic.lam))) * self.scale ** (d - 1)
-        self.tol, self.max_iter = tol, max_iter
+        self.tol, self.max_iter, self.force_rtol = tol, max_iter, force_rtol
         self.penetration_tol, self.max_cuts, self.max_stiffenings = penetration_tol, max_cuts, max_stiffenings
         self.stats = SolverStats(linear_solver=self.solve_linear.name)
 
@@ -116,14 +114,17 @@ class QuasiStaticSolver:
         energy = self.total_energy(x)
         if not np.isfinite(energy):
             return x, False
+        initial_force = None
         for _ in range(self.max_iter):
             self.stats.newton_iterations += 1
             g, k = self._system(x)
+            force = float(np.abs(g[self.free]).max()) if self.free.any() else 0.0
+            initial_force = force if initial_force is None else initial_force
             dx = np.zeros(x.size)
             dx[self.free] = self.solve_linear(k, -g[self.free])
             if not np.isfinite(dx).all():
                 return x, False
-            if np.abs(dx).max() < self.tol * self.scale or np.abs(g[self.free]).max() < self.force_tol:
+            if np.abs(dx).max() < self.tol * self.scale or force <= self.force_rtol * initial_force:
                 return x, True
             step = dx.reshape(-1, d)
             alpha = 1.0

@@ -1,0 +1,162 @@
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+from sgunet.data import formats
+from sgunet.data.dataset import TrajectoryDataset
+from sgunet.data.export import export_trajectory
+from sgunet.data.generate import generate
+from sgunet.data.storage import DataError, TrajectoryStore
+
+
+def test_generated_fields_and_meta(plate_data):
+    store = TrajectoryStore(plate_data)
+    assert store.meta["scenario"] == "deformable_plate" and store.meta["splits"]["train"]["size"] == 6
+    t = store.load("train", 0)
+    n, c = t["mesh_pos"].shape[0], t["cells"].shape[0]
+    assert t["world_pos"].shape == (11, n, 2) and t["world_pos"].dtype == np.float32
+    assert t["cells"].dtype == np.int32 and t["lame"].shape == (c, 2) and t["stress"].shape == (11, c)
+    assert set(np.unique(t["node_type"])) <= {0, 1, 3} and (t["node_type"] == 1).any()
+    plate = t["node_type"] != 1
+    assert 80 <= plate.sum() <= 140
+    a = t["attrs"]
+    assert a["max_penetration"] < 0.01 * a["element_size"] and a["min_det_f"] > 0 and a["newton_iterations"] > 0
+
+
+def test_generation_is_reproducible_and_resumes(tmp_path, plate_data):
+    out = tmp_path / "d"
+    generate("deformable_plate", out, {"train": 2}, seed=3, steps=10, progress=False)
+    # a killed run leaves a temporary file behind: it must not matter
+    (out / ".train_0000.h5.junk.tmp").write_bytes(b"partial")
+    summary = generate("deformable_plate", out, {"train": 4}, seed=3, steps=10, progress=False)
+    assert summary["skipped"] == 2 and summary["written"] == 2
+    ours, ref = TrajectoryStore(out), TrajectoryStore(plate_data)
+    np.testing.assert_array_equal(ours.load("train", 3)["world_pos"], ref.load("train", 3)["world_pos"])
+
+
+def test_ray_backend(tmp_path):
+    import tempfile
+
+    ray = pytest.importorskip("ray")
+    short = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # Ray's socket paths must stay under 107 bytes
+    ray.init(num_cpus=2, include_dashboard=False, _temp_dir=short)
+    try:
+        summary = generate("deformable_plate", tmp_path / "r", {"train": 2}, seed=5, steps=5, backend="ray",
+                           progress=False)
+    finally:
+        ray.shutdown()
+    assert summary["written"] == 2 and len(TrajectoryStore(tmp_path / "r")) == 2
+
+
+def test_missing_meta_truncated_shard_nan(tmp_path, plate_data):
+    with pytest.raises(DataError, match="no meta.json"):
+        TrajectoryStore(tmp_path)
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for f in plate_data.iterdir():
+        data = f.read_bytes()
+        (bad / f.name).write_bytes(data[: len(data) // 3] if f.suffix == ".h5" else data)
+    with pytest.raises(DataError, match="truncated or corrupt"):
+        TrajectoryStore(bad).load("train", 0)
+    store = TrajectoryStore(tmp_path / "nan", create=True)
+    t = TrajectoryStore(plate_data).load("train", 0)
+    t["world_pos"][3, 5, 0] = np.nan
+    with pytest.raises(DataError, match="'world_pos' has NaN"):
+        store.append("train", 0, t)
+
+
+def test_full_disk_keeps_finished_shards(tmp_path, plate_data, monkeypatch):
+    import errno
+    import shutil
+
+    out = tmp_path / "full"
+    store = TrajectoryStore(out, create=True)
+    t = TrajectoryStore(plate_data).load("train", 0)
+    store.append("train", 0, t)
+    before = (out / "train_0000.h5").read_bytes()
+
+    def no_space(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(shutil, "copyfile", no_space)
+    with pytest.raises(DataError, match="No space left"):
+        store.append("train", 1, t)
+    assert (out / "train_0000.h5").read_bytes() == before
+    assert not list(out.glob("*.tmp"))
+
+
+def test_fraction_keeps_one_in_k(plate_data):
+    full = TrajectoryDataset(plate_data, "train", [], 0.1)
+    half = TrajectoryDataset(plate_data, "train", [], 0.1, fraction=2, seed=1)
+    assert len(full.positions) == 6 and len(half.positions) == 3
+    assert len(half) == 3 * 10
+
+
+def _deepmind_files(root, trajs):
+    meta = {"trajectory_length": 3, "features": {
+        "cells": {"type": "static", "shape": [1, -1, 4], "dtype": "int32"},
+        "mesh_pos": {"type": "static", "shape": [1, -1, 3], "dtype": "float32"},
+        "node_type": {"type": "static", "shape": [1, -1, 1], "dtype": "int32"},
+        "world_pos": {"type": "dynamic", "shape": [3, -1, 3], "dtype": "float32"},
+        "stress": {"type": "dynamic", "shape": [3, -1, 1], "dtype": "float32"}}}
+    (root / "meta.json").write_text(json.dumps(meta))
+    records = [formats.encode_example({k: np.ascontiguousarray(v).tobytes() for k, v in t.items()}) for t in trajs]
+    formats.write_tfrecord(root / "train.tfrecord", records)
+
+
+def test_deepmind_tfrecord_roundtrip_and_crc(tmp_path):
+    rng = np.random.default_rng(0)
+    pos = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], np.float32)
+    traj = {"cells": np.array([[[0, 1, 2, 3], [1, 2, 3, 4]]], np.int32), "mesh_pos": pos[None],
+            "node_type": np.array([[[0], [0], [3], [0], [1]]], np.int32),
+            "world_pos": (pos[None] + 0.01 * rng.standard_normal((3, 5, 3))).astype(np.float32),
+            "stress": rng.random((3, 5, 1)).astype(np.float32)}
+    _deepmind_files(tmp_path, [traj, traj])
+    read = list(formats.read_deepmind(tmp_path, "train"))
+    assert len(read) == 2
+    for k, v in traj.items():
+        np.testing.assert_array_equal(read[1][k], v)
+    counts = formats.convert(tmp_path, tmp_path / "h5", "deepmind")
+    assert counts == {"train": 2}
+    t = TrajectoryStore(tmp_path / "h5").load("train", 0)
+    assert t["cells"].shape == (2, 4) and t["stress"].shape == (3, 2)
+    raw = bytearray((tmp_path / "train.tfrecord").read_bytes())
+    raw[40] ^= 0xFF
+    (tmp_path / "train.tfrecord").write_bytes(bytes(raw))
+    with pytest.raises(DataError, match="CRC"):
+        list(formats.read_deepmind(tmp_path, "train"))
+
+
+def test_crc32c_known_value():
+    assert formats.crc32c(b"123456789") == 0xE3069283
+
+
+def test_ggns_pickle_roundtrip(tmp_path):
+    grid = np.array([[0.0, 0], [1, 0], [1, 1], [0, 1]])
+    coll = np.array([[0.5, 1.2], [0.7, 1.2], [0.6, 1.4]])
+    traj = {"nodes_grid": np.stack([grid, grid * 1.01]), "triangles_grid": np.array([[0, 1, 2], [0, 2, 3]]),
+            "nodes_collider": np.stack([coll, coll - [0, 0.1]]), "triangles_collider": np.array([[0, 1, 2]]),
+            "poisson_ratio": 0.3}
+    path = tmp_path / "plate.pkl"
+    path.write_bytes(pickle.dumps({"train": [traj], "test": [traj]}))
+    counts = formats.convert(path, tmp_path / "h5", "ggns")
+    assert counts == {"train": 1, "test": 1}
+    t = TrajectoryStore(tmp_path / "h5").load("test", 0)
+    assert t["world_pos"].shape == (2, 7, 2) and t["node_type"].tolist() == [0] * 4 + [1] * 3
+    assert t["body"].tolist() == [0, 0, 1] and t["lame"][2].tolist() == [0, 0]
+    path.write_bytes(pickle.dumps([{"nodes_grid": grid}]))
+    with pytest.raises(DataError, match="triangles_grid"):
+        list(formats.read_ggns(path))
+
+
+def test_export_xdmf_and_vtk(tmp_path, plate_data):
+    import meshio
+
+    t = TrajectoryStore(plate_data).load("train", 1)
+    export_trajectory(t, tmp_path / "traj.xdmf", "xdmf")
+    paths = export_trajectory(t, tmp_path / "vtk", "vtk")
+    m = meshio.read(paths[-1])
+    np.testing.assert_allclose(m.points[:, :2], t["world_pos"][-1], atol=1e-6)
+    assert "von_mises" in m.cell_data

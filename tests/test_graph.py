@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from conftest import two_tets, two_triangles
+from sgunet.graph.hetero import build_sample, build_topology, contact_edges
+from sgunet.mesh import MeshError
+
+
+def _edge_set(edges):
+    return {tuple(e) for e in edges.T.tolist()}
+
+
+def test_two_triangles_every_edge_set_and_feature():
+    pos, cells = two_triangles()
+    topo = build_topology(pos, cells, np.array([0, 3, 0, 1]), body=np.array([0, 0]),
+                          lame=np.array([[2.0, 3.0], [2.0, 3.0]]))
+    assert _edge_set(topo.mm) == {(0, 1), (1, 0), (1, 2), (2, 1), (0, 2), (2, 0), (2, 3), (3, 2), (0, 3), (3, 0)}
+    assert _edge_set(topo.ee) == {(0, 1), (1, 0)}
+    assert _edge_set(topo.me) == {(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (3, 1)}
+    x_t = pos + np.array([[0.0, 0], [0.1, 0], [0, 0], [0, 0]])
+    x_next = x_t + np.array([[0.0, 0], [0.0, 0], [0.0, 0.2], [0.05, 0]])
+    s = build_sample(topo, pos, x_t, x_next, contact_radius=0.0)
+    # mesh node: one-hot(4) | x^t - x^0 | prescribed motion of kinematic nodes (types 1, 3)
+    np.testing.assert_allclose(s["x_mesh"][1], [0, 0, 0, 1, 0.1, 0, 0, 0])
+    np.testing.assert_allclose(s["x_mesh"][3], [0, 1, 0, 0, 0, 0, 0.05, 0])
+    np.testing.assert_allclose(s["x_mesh"][2], [1, 0, 0, 0, 0, 0, 0, 0])  # normal node: no motion input
+    # element node: lam | mu | x^t - x^0 of the centroid
+    np.testing.assert_allclose(s["x_elem"][0], [2, 3, 0.1 / 3, 0], atol=1e-7)
+    # edge features x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t| with x_ij = x_src - x_tgt
+    k = [i for i, e in enumerate(topo.mm.T.tolist()) if e == [1, 0]][0]
+    np.testing.assert_allclose(s["edge_attr"]["mm"][k], [1, 0, 1, 1.1, 0, 1.1], atol=1e-7)
+    k = [i for i, e in enumerate(topo.me.T.tolist()) if e == [3, 1]][0]
+    c1 = pos[[0, 2, 3]].mean(0)
+    rel = pos[3] - c1
+    np.testing.assert_allclose(s["edge_attr"]["me"][k][:3], [*rel, np.linalg.norm(rel)], atol=1e-6)
+    # targets and masks: kinematic nodes excluded from the loss
+    np.testing.assert_allclose(s["target_mesh"], x_next - x_t, atol=1e-7)
+    assert s["mask_mesh"].tolist() == [True, False, True, False]
+    np.testing.assert_allclose(s["target_elem"][1], (x_next - x_t)[[0, 2, 3]].mean(0), atol=1e-7)
+
+
+def test_two_tets_edges_and_features():
+    pos, cells = two_tets()
+    topo = build_topology(pos, cells, np.zeros(5, int))
+    assert len(topo.mm.T) == 2 * 9  # 6 + 6 edges, 3 shared
+    assert _edge_set(topo.ee) == {(0, 1), (1, 0)}  # share face (1, 2, 3)
+    assert topo.me.shape == (2, 8)
+    s = build_sample(topo, pos, pos, pos, 0.0)
+    assert s["x_mesh"].shape == (5, 4 + 6) and s["x_elem"].shape == (2, 5)
+    assert all(v.shape[1] == 8 for v in s["edge_attr"].values())
+    np.testing.assert_allclose(s["edge_attr"]["ee"][0][3], np.linalg.norm(pos[cells[0]].mean(0) - pos[cells[1]].mean(0)),
+                               rtol=1e-6)
+
+
+def test_contact_edges_between_bodies_only():
+    pos = np.array([[0.0, 0], [0.05, 0], [0.5, 0], [0.52, 0]])
+    body = np.array([0, 1, 1, 1])
+    e = contact_edges(pos, body, radius=0.1)
+    assert _edge_set(e) == {(0, 1), (1, 0)}
+
+
+@pytest.mark.parametrize("pos,cells,msg", [
+    (np.zeros((3, 2)) + [[0, 0], [1, 0], [0, 1]], np.array([[0, 1, 3]]), "indexes vertex 3"),
+    (np.array([[0.0, 0], [1, 0], [2, 0]]), np.array([[0, 1, 2]]), "degenerate"),
+    (np.array([[0.0, 0], [1, np.nan], [0, 1]]), np.array([[0, 1, 2]]), "NaN"),
+    (np.zeros((0, 2)), np.zeros((0, 3), int), "empty mesh"),
+])
+def test_bad_meshes_are_named(pos, cells, msg):
+    with pytest.raises(MeshError, match=msg):
+        build_topology(pos, cells, np.zeros(len(pos), int), source="mesh.h5")

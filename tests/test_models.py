@@ -1,0 +1,100 @@
+import numpy as np
+import pytest
+import torch
+
+from conftest import small_cfg
+from sgunet.config import load_config
+from sgunet.graph.batch import collate
+from sgunet.graph.hetero import build_sample, build_topology
+from sgunet.models import build_model, parameter_count, receptive_field
+from sgunet.models.heterogeneous import feature_sizes
+
+
+def grid_mesh(nx, ny, seed=0):
+    xs, ys = np.meshgrid(np.linspace(0, 1, nx), np.linspace(0, 1, ny))
+    pos = np.stack([xs.ravel(), ys.ravel()], 1)
+    idx = np.arange(nx * ny).reshape(ny, nx)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    cells = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    rng = np.random.default_rng(seed)
+    x_t = pos + 0.01 * rng.standard_normal(pos.shape)
+    return pos, cells, x_t, x_t + 0.01 * rng.standard_normal(pos.shape)
+
+
+def sample_for(pos, cells, x_t, x_next, ratios, node_type=None, hierarchy=None):
+    nt = np.zeros(len(pos), int) if node_type is None else node_type
+    topo = build_topology(pos, cells, nt, ratios=ratios)
+    if hierarchy is not None:
+        topo.hierarchy = hierarchy
+    return topo, build_sample(topo, pos, x_t, x_next, 0.0)
+
+
+def normalized_inputs(batch):
+    return {"x_mesh": batch.x_mesh, "x_elem": batch.x_elem, "edge_attr": batch.edge_attr}
+
+
+@pytest.mark.parametrize("kind", ["sgunet", "mgn"])
+def test_forward_backward_on_batch_of_two_sizes(kind):
+    torch.manual_seed(0)
+    cfg = small_cfg(kind, ratios=[2, 2]) if kind == "sgunet" else small_cfg(kind)
+    model = build_model(cfg)
+    ratios = cfg.get("ratios", [])
+    samples = [sample_for(*grid_mesh(4, 3), ratios)[1], sample_for(*grid_mesh(6, 5, 1), ratios)[1]]
+    batch = collate(samples)
+    out_mesh, out_elem = model(batch, normalized_inputs(batch))
+    assert out_mesh.shape == (12 + 30, 2) and out_elem.shape == (12 + 40, 2)
+    (out_mesh.square().mean() + out_elem.square().mean()).backward()
+    no_grad = [n for n, p in model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
+    assert all(n.startswith("encoder.edge_mlps.contact.") for n in no_grad)  # these graphs have no contact
+    # a batch gives the same result as the graphs one by one
+    single, _ = model(collate(samples[:1]), normalized_inputs(collate(samples[:1])))
+    torch.testing.assert_close(out_mesh[:12], single, atol=1e-5, rtol=1e-4)
+
+
+@pytest.mark.parametrize("kind", ["sgunet", "mgn"])
+def test_permutation_equivariance(kind):
+    torch.manual_seed(0)
+    cfg = small_cfg(kind)
+    model = build_model(cfg).eval()
+    pos, cells, x_t, x_next = grid_mesh(5, 4)
+    ratios = cfg.get("ratios", [])
+    topo, s = sample_for(pos, cells, x_t, x_next, ratios)
+    rng = np.random.default_rng(1)
+    pn, pc = rng.permutation(len(pos)), rng.permutation(len(cells))  # new index k holds old node p[k]
+    inv_n = np.argsort(pn)
+    cells_p = inv_n[cells[pc]]
+    # DFS clusters depend on the numbering; relabel the original ones consistently
+    hierarchy = [topo.hierarchy[0][pc]] + topo.hierarchy[1:] if ratios else None
+    _, sp = sample_for(pos[pn], cells_p, x_t[pn], x_next[pn], ratios, hierarchy=hierarchy)
+    with torch.no_grad():
+        b, bp = collate([s]), collate([sp])
+        m, e = model(b, normalized_inputs(b))
+        mp, ep = model(bp, normalized_inputs(bp))
+    torch.testing.assert_close(mp, m[pn], atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(ep, e[pc], atol=1e-5, rtol=1e-4)
+
+
+TABLE1 = {"mgn_abcd": 18, "mgn_deforming_plate": 17, "mgn_deformable_plate": 8,
+          "sgunet_abcd": 35, "sgunet_deforming_plate": 29, "sgunet_deformable_plate": 9}
+
+
+@pytest.mark.parametrize("name", sorted(TABLE1))
+def test_configs_reproduce_table1_receptive_fields(name):
+    cfg = load_config(name)
+    assert receptive_field(cfg["model"]) == TABLE1[name] == cfg["paper"]["table1_receptive_field"]
+    count = parameter_count(build_model(cfg["model"]))
+    assert abs(count - cfg["paper"]["table1_parameters"]) / cfg["paper"]["table1_parameters"] < 0.12
+
+
+def test_feature_sizes_match_graph():
+    pos, cells, x_t, x_next = grid_mesh(3, 3)
+    _, s = sample_for(pos, cells, x_t, x_next, [])
+    sizes = feature_sizes(2)
+    assert s["x_mesh"].shape[1] == sizes["mesh"] and s["x_elem"].shape[1] == sizes["elem"]
+
+
+def test_bad_model_config():
+    with pytest.raises(ValueError, match="model.type"):
+        build_model({"type": "gcn"})
+    with pytest.raises(ValueError, match="ratios"):
+        build_model(small_cfg("sgunet", ratios=[0]))

@@ -1,0 +1,136 @@
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from sgunet.config import load_config
+from sgunet.data.dataset import TrajectoryDataset
+from sgunet.graph.batch import collate
+from sgunet.train.checkpoint import CheckpointError, check_compatible, load_checkpoint
+from sgunet.train.evaluate import evaluate_run, load_run
+from sgunet.train.loop import train
+from sgunet.train.rollout import rollout, scored_nodes
+from sgunet.train.metrics import rollout_rmse
+from sgunet.train.simulator import LearnedSimulator
+
+FAST = ["model.latent=16", "train.batch_size=4", "train.valid_every=10", "train.valid_trajectories=1",
+        "train.log_every=5", "train.checkpoint_every=5", "train.lr=1e-3", "train.lr_final=1e-4"]
+
+
+def cfg(name="sgunet_deformable_plate", extra=()):
+    return load_config(name, FAST + list(extra))
+
+
+def fixed_batch(data, c):
+    ds = TrajectoryDataset(data, "train", c["model"].get("ratios", []), c["data"]["contact_radius"])
+    return collate([ds[i] for i in range(0, len(ds), 7)])
+
+
+@pytest.mark.parametrize("name", ["sgunet_deformable_plate", "mgn_deformable_plate"])
+def test_training_lowers_the_loss(plate_data, tmp_path, name):
+    c = cfg(name)
+    summary = train(c, plate_data, tmp_path / "run", steps=40, progress=False)
+    sim, _ = load_run(tmp_path / "run", "last")
+    torch.manual_seed(0)
+    fresh = LearnedSimulator(c["model"])
+    fresh.normalizers.load_state_dict(sim.normalizers.state_dict())
+    batch = fixed_batch(plate_data, c)
+    with torch.no_grad():
+        assert float(sim(batch)) < 0.9 * float(fresh(batch))
+    assert (tmp_path / "run" / "best.pt").exists() and summary["history"]
+    log = (tmp_path / "run" / "log.csv").read_text().splitlines()
+    assert log[0].startswith("step,loss")
+
+
+def test_resume_continues_identically(plate_data, tmp_path):
+    c = cfg()
+    train(c, plate_data, tmp_path / "a", steps=20, progress=False)
+    full = load_checkpoint(tmp_path / "a" / "last.pt")
+    # same run interrupted at step 10: keep only the step-10 checkpoint, then resume
+    import sgunet.train.loop as loop
+
+    class Stop(Exception):
+        pass
+
+    orig = loop.save_checkpoint
+
+    def save_then_die(path, state):
+        orig(path, state)
+        if state["step"] == 10 and str(path).endswith("last.pt"):
+            raise Stop
+
+    loop.save_checkpoint = save_then_die
+    try:
+        with pytest.raises(Stop):
+            train(c, plate_data, tmp_path / "b", steps=20, progress=False)
+    finally:
+        loop.save_checkpoint = orig
+    train(c, plate_data, tmp_path / "b", steps=20, resume=True, progress=False)
+    resumed = load_checkpoint(tmp_path / "b" / "last.pt")
+    for k, v in full["model"].items():
+        assert torch.equal(v, resumed["model"][k]), k
+
+
+def test_true_delta_gives_zero_rmse(plate_data):
+    ds = TrajectoryDataset(plate_data, "test", [2], 0.12)
+    traj, topo = ds.trajectory(0), ds.topology(0)
+    world = traj["world_pos"].astype(np.float64)
+
+    def oracle(batch, t):
+        return torch.from_numpy(world[t + 1] - world[t])
+
+    pred, _ = rollout(LearnedSimulator(cfg()["model"]), traj, topo, 0.12, predict_delta=oracle)
+    scores = rollout_rmse(pred, world, scored_nodes(topo))
+    assert scores["rmse_all"] < 1e-12 and scores["rmse_1"] < 1e-12
+
+
+def test_evaluate_reports_mean_std(plate_data, tmp_path):
+    train(cfg(), plate_data, tmp_path / "r", steps=10, progress=False)
+    res = evaluate_run(tmp_path / "r", plate_data, "test")
+    assert res["num_trajectories"] == 2
+    for key in ("rmse_all", "rmse_1", "rmse_10", "rmse_50", "rollout_s_per_step", "speedup_vs_fea"):
+        assert res["summary"][key]["n"] == 2 and np.isfinite(res["summary"][key]["mean"])
+
+
+def test_checkpoint_of_other_architecture_names_tensors(plate_data, tmp_path):
+    train(cfg(), plate_data, tmp_path / "r", steps=5, progress=False)
+    state = load_checkpoint(tmp_path / "r" / "last.pt")
+    other = LearnedSimulator(cfg("mgn_deformable_plate")["model"])
+    with pytest.raises(CheckpointError, match="missing tensors .*processor.blocks"):
+        check_compatible(other, state["model"], "last.pt")
+    wider = LearnedSimulator(load_config("sgunet_deformable_plate", ["model.latent=32"])["model"])
+    with pytest.raises(CheckpointError, match=r"checkpoint \(16"):
+        check_compatible(wider, state["model"], "last.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        load_checkpoint(tmp_path / "junk.pt")
+
+
+def test_checkpoints_load_weights_only(plate_data, tmp_path):
+    train(cfg(), plate_data, tmp_path / "r", steps=5, progress=False)
+    state = torch.load(tmp_path / "r" / "last.pt", weights_only=True)
+    assert "model" in state and "optimizer" in state
+
+
+def test_ddp_two_processes_identical_replicas(plate_data, tmp_path):
+    code = (
+        "import sys, json, torch; torch.set_num_threads(1);"
+        "from sgunet.config import load_config; from sgunet.train.loop import train;"
+        f"c = load_config('sgunet_deformable_plate', {FAST!r});"
+        f"s = train(c, {str(plate_data)!r}, {str(tmp_path / 'ddp')!r}, steps=6, progress=False);"
+        "print('IDENTICAL', s['ddp_replicas_identical'])"
+    )
+    script = tmp_path / "ddp_job.py"
+    script.write_text(code)
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2",
+                          "--master-port", "29512", str(script)], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.count("IDENTICAL True") == 2
+    summary = json.loads((tmp_path / "ddp" / "summary.json").read_text())
+    assert summary["world_size"] == 2
