@@ -92,7 +92,7 @@ def _report(gen, summaries, results, t_gen, t_train, steps, curves, picture) -> 
                      f"{s['rmse_all']['mean']:.4g} ± {s['rmse_all']['std']:.2g} | {s['rmse_1']['mean']:.3g} | "
                      f"{s['rmse_10']['mean']:.3g} | {s['rmse_50']['mean']:.3g} | {s['rollout_s_per_step']['mean']:.4f} | "
                      f"{fea:.4f} |")
-    lines += ["", f"Generation: {gen['written']} written, {gen['replaced_seeds']} failed simulations replaced by "
-              "new seeds.", "", f"![validation curves]({curves.name})", "",
+    lines += ["", f"Generation: {gen['written']} trajectories written ({gen['skipped']} already present), "
+              f"{gen['replaced_seeds']} failed simulations replaced by new seeds.", "", f"![validation curves]({curves.name})", "",
               f"![test trajectory 0: prediction vs ground truth]({picture.name})", ""]
     return "\n".join(lines)
