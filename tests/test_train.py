@@ -122,7 +122,8 @@ def test_ddp_two_processes_identical_replicas(plate_data, tmp_path):
         "from sgunet.config import load_config; from sgunet.train.loop import train;"
         f"c = load_config('sgunet_deformable_plate', {FAST!r});"
         f"s = train(c, {str(plate_data)!r}, {str(tmp_path / 'ddp')!r}, steps=6, progress=False);"
-        "print('IDENTICAL', s['ddp_replicas_identical'])"
+        "import os, pathlib; pathlib.Path(" + repr(str(tmp_path)) + ", 'rank' + os.environ['RANK']).write_text("
+        "str(s['ddp_replicas_identical']))"
     )
     script = tmp_path / "ddp_job.py"
     script.write_text(code)
@@ -136,6 +137,6 @@ def test_ddp_two_processes_identical_replicas(plate_data, tmp_path):
                           "--master-addr", "127.0.0.1", "--master-port", str(port), str(script)],
                          capture_output=True, text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stdout[-1000:] + out.stderr[-3000:]
-    assert out.stdout.count("IDENTICAL True") == 2
+    assert [(tmp_path / f"rank{r}").read_text() for r in range(2)] == ["True", "True"]
     summary = json.loads((tmp_path / "ddp" / "summary.json").read_text())
     assert summary["world_size"] == 2
