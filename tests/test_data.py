@@ -90,7 +90,7 @@ def test_full_disk_keeps_finished_shards(tmp_path, plate_data, monkeypatch):
 def test_fraction_keeps_one_in_k(plate_data):
     full = TrajectoryDataset(plate_data, "train", [], 0.1)
     half = TrajectoryDataset(plate_data, "train", [], 0.1, fraction=2, seed=1)
-    assert len(full.positions) == 6 and len(half.positions) == 3
+    assert len(full.items) == 6 and len(half.items) == 3
     assert len(half) == 3 * 10
 
 
@@ -160,3 +160,15 @@ def test_export_xdmf_and_vtk(tmp_path, plate_data):
     m = meshio.read(paths[-1])
     np.testing.assert_allclose(m.points[:, :2], t["world_pos"][-1], atol=1e-6)
     assert "von_mises" in m.cell_data
+
+
+def test_reshuffled_splits_keep_sizes(plate_data):
+    from sgunet.data.dataset import reshuffled_splits
+
+    store = TrajectoryStore(plate_data)
+    same = reshuffled_splits(store, 0)
+    assert same["test"] == [("test", 0), ("test", 1)]
+    a, b = reshuffled_splits(store, 1), reshuffled_splits(store, 2)
+    assert {k: len(v) for k, v in a.items()} == {"train": 6, "valid": 2, "test": 2}
+    assert sorted(sum(a.values(), [])) == sorted(sum(same.values(), []))
+    assert a != b

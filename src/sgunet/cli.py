@@ -140,7 +140,7 @@ def cmd_render(args):
     for run in runs:
         sim, cfg = load_run(Path(run))
         ds = TrajectoryDataset(args.data, args.split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"])
-        k = int(list(ds.positions).index(args.traj))
+        k = [p for _, p in ds.items].index(args.traj)
         traj = ds.trajectory(k)
         pred, _ = rollout(sim, traj, ds.topology(k), cfg["data"]["contact_radius"])
         preds[Path(run).name] = pred

@@ -12,6 +12,21 @@ from ..graph.hetero import KINEMATIC_TYPES, build_topology, build_sample
 from .storage import DataError, TrajectoryStore
 
 
+def reshuffled_splits(store: TrajectoryStore, seed: int) -> dict[str, list]:
+    """All trajectories of the store re-dealt into splits of the same sizes (appendix A: the
+    splits are reshuffled for every repetition); seed 0 keeps the stored splits."""
+    names = list(store.meta["splits"])
+    pool = [(sp, p) for sp in names for p in range(len(store.split_entries(sp)))]
+    if seed != 0:
+        pool = [pool[i] for i in np.random.default_rng([seed, 104729]).permutation(len(pool))]
+    out, start = {}, 0
+    for sp in names:
+        n = len(store.split_entries(sp))
+        out[sp] = pool[start:start + n]
+        start += n
+    return out
+
+
 def select_fraction(num: int, fraction: int, seed: int) -> np.ndarray:
     """Positions of the ceil(num / fraction) trajectories kept for a 1/fraction run (seeded)."""
     if fraction < 1:
@@ -27,21 +42,23 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         root: data set folder; split: split name; ratios: pooling ratio per GUnet stage (``[]`` for MGN).
         contact_radius: element-node contact radius; noise_std: std of the Gaussian noise added to the
             positions of normal nodes (0 for evaluation).
-        fraction: keep 1/fraction of the trajectories; positions: explicit trajectory positions instead.
+        fraction: keep 1/fraction of the trajectories (seeded).
+        items: explicit ``[(split, position), ...]`` instead of all of ``split`` (reshuffled splits).
     """
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
-                 fraction: int = 1, seed: int = 0, positions=None):
+                 fraction: int = 1, seed: int = 0, items=None):
         self.store = TrajectoryStore(root)
-        self.split = split
-        n = len(self.store.split_entries(split))
-        if n == 0:
+        if items is None:
+            items = [(split, p) for p in range(len(self.store.split_entries(split)))]
+        if len(items) == 0:
             raise DataError(f"{root}: split '{split}' is empty")
-        self.positions = np.asarray(positions if positions is not None else select_fraction(n, fraction, seed))
+        keep = select_fraction(len(items), fraction, seed)
+        self.items = [(str(items[i][0]), int(items[i][1])) for i in keep]
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
         self._traj, self._topo = {}, {}
-        entries = self.store.split_entries(split)
-        self.steps = [entries[p]["num_steps"] - 1 for p in self.positions]
+        entries = {sp: self.store.split_entries(sp) for sp in {sp for sp, _ in self.items}}
+        self.steps = [entries[sp][p]["num_steps"] - 1 for sp, p in self.items]
         self.offsets = np.concatenate([[0], np.cumsum(self.steps)])
 
     def __len__(self) -> int:
@@ -50,8 +67,9 @@ class TrajectoryDataset(torch.utils.data.Dataset):
     def trajectory(self, k: int) -> dict:
         """The k-th kept trajectory (arrays, cached) and its topology."""
         if k not in self._traj:
-            traj = self.store.load(self.split, int(self.positions[k]))
-            source = f"{self.store.root}/{self.split}[{int(self.positions[k])}]"
+            split, position = self.items[k]
+            traj = self.store.load(split, position)
+            source = f"{self.store.root}/{split}[{position}]"
             self._topo[k] = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"),
                                            traj.get("lame"), self.ratios, source=source)
             self._traj[k] = traj

@@ -131,12 +131,16 @@ def plate_with_holes(length, width, thickness, holes, size, optimize=False):
         return _mesh_and_extract(gmsh, 3, size, optimize, "plate")
 
 
+def _filleted_box(gmsh, length, width, height, radius):
+    vol = gmsh.model.occ.addBox(0, 0, 0, length, width, height)
+    gmsh.model.occ.synchronize()
+    return _fillet_vertical_edges(gmsh, vol, radius, (0, 0, 0, length, width, height))
+
+
 def _block_with_holes(gmsh, rng):
     occ = gmsh.model.occ
     length, width, height = rng.uniform(1.6, 2.4), rng.uniform(1.0, 1.6), rng.uniform(0.35, 0.6)
-    vol = occ.addBox(0, 0, 0, length, width, height)
-    occ.synchronize()
-    body = _fillet_vertical_edges(gmsh, vol, rng.uniform(0.1, 0.25), (0, 0, 0, length, width, height))
+    body = _filleted_box(gmsh, length, width, height, rng.uniform(0.1, 0.25))
     tools = _holes(occ, rng, 0, 0, length, width, 0, height, int(rng.integers(1, 4)))
     if tools:
         body, _ = occ.cut(body, tools)
@@ -168,9 +172,7 @@ def _tube(gmsh, rng):
 def _slotted_block(gmsh, rng):
     occ = gmsh.model.occ
     length, width, height = rng.uniform(1.4, 2.2), rng.uniform(0.8, 1.3), rng.uniform(0.3, 0.55)
-    vol = occ.addBox(0, 0, 0, length, width, height)
-    occ.synchronize()
-    body = _fillet_vertical_edges(gmsh, vol, rng.uniform(0.08, 0.2), (0, 0, 0, length, width, height))
+    body = _filleted_box(gmsh, length, width, height, rng.uniform(0.08, 0.2))
     slot_w = rng.uniform(0.12, 0.25) * width
     slot_l = rng.uniform(0.4, 0.6) * length
     x = rng.uniform(0.15 * length, 0.85 * length - slot_l)

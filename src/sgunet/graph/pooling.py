@@ -67,31 +67,28 @@ def dfs_clusters(edge_index, num_nodes: int, ratio: int, material=None) -> np.nd
             continue
         if used:
             cid, cnt, used = cid + 1, 0, False
-        visited[root] = 1
-        clusters[root] = cid
-        used = True
-        cnt += 1
-        if cnt >= ratio:
-            cid, cnt, used = cid + 1, 0, False
-        stack = [root]
-        while stack:
+        stack, node = [], root
+        while True:
+            if node >= 0:  # visit: number it into the current cluster, then explore from it
+                visited[node] = 1
+                clusters[node] = cid
+                used = True
+                cnt += 1
+                if cnt >= ratio:
+                    cid, cnt, used = cid + 1, 0, False
+                stack.append(node)
+                node = -1
+            if not stack:
+                break
             v = stack[-1]
             p, e = nxt[v], end[v]
             while p < e and visited[nbr[p]]:
                 p += 1
+            nxt[v] = min(p + 1, e)
             if p == e:
-                nxt[v] = p
                 stack.pop()
-                continue
-            u = nbr[p]
-            nxt[v] = p + 1
-            visited[u] = 1
-            clusters[u] = cid
-            used = True
-            cnt += 1
-            if cnt >= ratio:
-                cid, cnt, used = cid + 1, 0, False
-            stack.append(u)
+            else:
+                node = nbr[p]
     return np.asarray(clusters, dtype=np.int64)
 
 

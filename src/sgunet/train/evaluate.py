@@ -22,13 +22,14 @@ def load_run(run: Path, which: str = "best"):
     return sim, cfg
 
 
-def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None) -> dict:
+def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None, items=None) -> dict:
+    """Rollout metrics of ``run``'s checkpoint on ``split`` (or on explicit ``items``)."""
     sim, cfg = load_run(Path(run), which)
-    ds = TrajectoryDataset(data, split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"])
+    ds = TrajectoryDataset(data, split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"], items=items)
     per = []
-    for k in range(len(ds.positions) if limit is None else min(limit, len(ds.positions))):
+    for k in range(len(ds.items) if limit is None else min(limit, len(ds.items))):
         r = evaluate_trajectory(sim, ds.trajectory(k), ds.topology(k), cfg["data"]["contact_radius"], num_steps)
-        r["trajectory"] = int(ds.positions[k])
+        r["trajectory"] = list(ds.items[k])
         per.append(r)
     keys = [k for k in per[0] if k != "trajectory"]
     return {"run": str(run), "split": split, "checkpoint": which, "num_trajectories": len(per),

@@ -27,7 +27,7 @@ def ratios_of(model_cfg: dict) -> list:
 def validate(simulator, dataset: TrajectoryDataset, contact_radius, num_traj: int, num_steps=None) -> float:
     """Mean rollout RMSE (all steps) over the first ``num_traj`` trajectories of ``dataset``."""
     scores = []
-    for k in range(min(num_traj, len(dataset.positions))):
+    for k in range(min(num_traj, len(dataset.items))):
         scores.append(evaluate_trajectory(simulator, dataset.trajectory(k), dataset.topology(k), contact_radius,
                                           num_steps)["rmse_all"])
     return float(np.mean(scores))
@@ -50,12 +50,14 @@ def _lr_lambda(cfg_train: dict, total_steps: int):
 
 
 def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | None = None, fraction: int = 1,
-          resume: bool = False, prepare=None, progress: bool = True) -> dict:
+          resume: bool = False, prepare=None, progress: bool = True, splits: dict | None = None) -> dict:
     """Train ``cfg`` on ``data_dir``; writes ``last.pt``, ``best.pt``, ``log.csv`` and ``summary.json``.
 
     ``prepare(simulator) -> (regularizer | None, report | None)`` initialises the model before
-    training (fine-tuning: transfer mapping and the L2-SP penalty).
+    training (fine-tuning: transfer mapping and the L2-SP penalty). ``splits`` = {"train": items,
+    "valid": items} replaces the stored splits (see ``data.dataset.reshuffled_splits``).
     """
+    splits = splits or {}
     tc = cfg["train"]
     steps = int(steps if steps is not None else tc["steps"])
     seed = int(seed if seed is not None else tc.get("seed", 0))
@@ -72,8 +74,8 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
     dc = cfg["data"]
     ratios = ratios_of(cfg["model"])
     train_set = TrajectoryDataset(data_dir, "train", ratios, dc["contact_radius"], dc.get("noise_std", 0.0),
-                                  fraction=fraction, seed=seed)
-    valid_set = TrajectoryDataset(data_dir, "valid", ratios, dc["contact_radius"])
+                                  fraction=fraction, seed=seed, items=splits.get("train"))
+    valid_set = TrajectoryDataset(data_dir, "valid", ratios, dc["contact_radius"], items=splits.get("valid"))
     start, best, history = 0, float("inf"), []
     last_path = out / "last.pt"
     if resume and last_path.exists():
@@ -144,7 +146,8 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
             checkpoint(last_path, step)
     bar.close()
     summary = {"config": cfg, "seed": seed, "fraction": fraction, "steps": steps,
-               "train_trajectories": int(len(train_set.positions)), "valid_trajectories": int(len(valid_set.positions)),
+               "train_trajectories": len(train_set.items), "valid_trajectories": len(valid_set.items),
+               "train_items": train_set.items, "valid_items": valid_set.items,
                "wall_time_s": time.perf_counter() - t_start, "best_valid_rmse": best, "history": history,
                "world_size": world}
     if world > 1:

@@ -1,0 +1,174 @@
+"""Resumable experiment grids (Tables 2-3, pre-training, ablations).
+
+A spec (YAML) names a data set, the model configs, the pre-trained checkpoints and a grid of
+(model, method, fraction, seed). Every run trains (resuming from its checkpoint if interrupted),
+is scored on its reshuffled test split from the best-validation checkpoint, and writes
+``<out>/runs/<run>.json`` atomically as it lands; finished runs are skipped. ``summarize`` turns
+the JSONs into a Markdown table (mean ± std over seeds) and convergence plots.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import logging
+import multiprocessing as mp
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+log = logging.getLogger(__name__)
+METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "uniform": "Fine-tuned (uni)"}
+
+
+def load_spec(path) -> dict:
+    spec = yaml.safe_load(Path(path).read_text())
+    for key in ("name", "data", "out", "runs_dir", "models", "steps", "grid"):
+        if key not in spec:
+            raise ValueError(f"{path}: experiment spec lacks '{key}'")
+    return spec
+
+
+def run_list(spec: dict) -> list[dict]:
+    """Every run of the grid(s): {id, model, method, fraction, seed, l2sp, overrides}."""
+    runs = []
+    for grid in spec["grid"]:
+        for model, method, fraction, seed in itertools.product(grid["models"], grid["methods"], grid["fractions"],
+                                                                grid["seeds"]):
+            l2sp = grid.get("l2sp", spec.get("l2sp", 0.0)) if method != "scratch" else 0.0
+            tag = grid.get("tag", "")
+            run_id = f"{model}_{method}_f{fraction}_s{seed}{('_' + tag) if tag else ''}"
+            runs.append({"id": run_id, "model": model, "method": method, "fraction": int(fraction),
+                         "seed": int(seed), "l2sp": float(l2sp), "overrides": list(grid.get("overrides", [])),
+                         "tag": tag})
+    return runs
+
+
+def _write_json(path: Path, obj) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w") as f:
+        json.dump(obj, f, indent=2)
+    os.replace(tmp, path)
+
+
+def execute(spec: dict, run: dict) -> dict:
+    """Train and score one run; returns its result record."""
+    import torch
+
+    from ..config import load_config
+    from ..data.dataset import reshuffled_splits
+    from ..data.storage import TrajectoryStore
+    from .evaluate import evaluate_run
+    from .finetune import make_prepare
+    from .loop import train
+
+    torch.set_num_threads(1)
+    cfg = load_config(spec["models"][run["model"]], list(spec.get("overrides", [])) + run["overrides"])
+    splits = reshuffled_splits(TrajectoryStore(spec["data"]), run["seed"] if spec.get("reshuffle", True) else 0)
+    prepare = None
+    if run["method"] != "scratch":
+        prepare = make_prepare(spec["pretrained"][run["model"]], run["method"], run["l2sp"])
+    run_dir = Path(spec["runs_dir"]) / run["id"]
+    t0 = time.perf_counter()
+    summary = train(cfg, spec["data"], run_dir, steps=spec["steps"], seed=run["seed"], fraction=run["fraction"],
+                    resume=True, prepare=prepare, progress=False, splits=splits)
+    scores = {}
+    for split in spec.get("evaluate", ["test"]):
+        items = splits[split] if split != "train" else summary["train_items"]
+        res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")])
+        scores[split] = {k: v for k, v in res["summary"].items()}
+    return {**run, "experiment": spec["name"], "config": cfg, "steps": spec["steps"],
+            "train_trajectories": summary["train_trajectories"], "wall_time_s": time.perf_counter() - t0,
+            "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
+            "data": str(spec["data"])}
+
+
+def _job(args):
+    spec, run = args
+    path = Path(spec["out"]) / "runs" / f"{run['id']}.json"
+    result = execute(spec, run)
+    _write_json(path, result)
+    return run["id"]
+
+
+def run_experiment(spec_path, jobs: int = 2, only: str | None = None) -> list[str]:
+    """Run every unfinished run of the spec, ``jobs`` at a time (one thread each)."""
+    spec = load_spec(spec_path)
+    pending = [r for r in run_list(spec) if not (Path(spec["out"]) / "runs" / f"{r['id']}.json").exists()
+               and (only is None or only in r["id"])]
+    log.info("%s: %d runs to do", spec["name"], len(pending))
+    done = []
+    if jobs <= 1:
+        for r in pending:
+            done.append(_job((spec, r)))
+            log.info("finished %s", done[-1])
+    else:
+        with mp.get_context("spawn").Pool(jobs, maxtasksperchild=1) as pool:
+            for run_id in pool.imap_unordered(_job, [(spec, r) for r in pending]):
+                done.append(run_id)
+                log.info("finished %s (%d/%d)", run_id, len(done), len(pending))
+    summarize(spec_path)
+    return done
+
+
+# ------------------------------------------------------------------ tables and plots
+def _results(spec) -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted((Path(spec["out"]) / "runs").glob("*.json"))]
+
+
+def _fmt(values) -> str:
+    v = np.asarray(values, float)
+    if len(v) == 0:
+        return "–"
+    std = v.std(ddof=1) if len(v) > 1 else 0.0
+    return f"{v.mean():.4g} ± {std:.2g} (n={len(v)})"
+
+
+def summarize(spec_path) -> Path:
+    from ..viz.render import validation_curves
+
+    spec = load_spec(spec_path)
+    results = _results(spec)
+    out = Path(spec["out"])
+    metric = spec.get("metric", "rmse_all")
+    split = spec.get("evaluate", ["test"])[0]
+    fractions = sorted({r["fraction"] for r in results})
+    lines = [f"# {spec['name']}", "", spec.get("description", "").strip(), "",
+             f"Regenerate: `{spec.get('command', 'sgunet experiment ' + str(spec_path))}`", "",
+             f"{split} rollout RMSE ({metric}) from the best-validation checkpoint, mean ± std over seeds; "
+             f"{spec['steps']} training steps per run.", "",
+             "| model | method | " + " | ".join("all data" if f == 1 else f"1/{f} data" for f in fractions) + " |",
+             "|---|---|" + "---|" * len(fractions)]
+    keys = sorted({(r["model"], r["method"], r.get("tag", "")) for r in results},
+                  key=lambda k: (k[0], list(METHOD_LABELS).index(k[1]) if k[1] in METHOD_LABELS else 9, k[2]))
+    for model, method, tag in keys:
+        cells = []
+        for f in fractions:
+            vals = [r["scores"][split][metric]["mean"] for r in results
+                    if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, f)]
+            cells.append(_fmt(vals))
+        label = METHOD_LABELS.get(method, method) + (f" [{tag}]" if tag else "")
+        lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
+    lines += ["", "| run | train traj | best valid | test RMSE | wall s |", "|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | "
+                     f"{r['scores'][split][metric]['mean']:.4g} | {r['wall_time_s']:.0f} |")
+    for f in fractions:
+        curves = {}
+        for model, method, tag in keys:
+            hs = [r["history"] for r in results
+                  if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, f)]
+            if hs:
+                steps = [h["step"] for h in hs[0]]
+                mean = [float(np.mean([h[i]["valid_rmse"] for h in hs if len(h) > i])) for i in range(len(steps))]
+                curves[f"{model} {method}{' ' + tag if tag else ''}"] = list(zip(steps, mean))
+        picture = validation_curves(curves, out / f"curves_f{f}.png",
+                                    title=f"{spec['name']}: validation RMSE, {'all' if f == 1 else f'1/{f}'} data")
+        lines += ["", f"![validation curves, fraction 1/{f}]({picture.name})"]
+    path = out / "table.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
