@@ -159,6 +159,18 @@ def cmd_render(args):
                           extra_point_data={"error": first - truth_rows["world_pos"]})
 
 
+def cmd_experiment(args):
+    from .train.experiment import load_spec, run_experiment, summarize
+
+    spec = load_spec(args.spec)
+    _setup_logging(Path(spec["out"]))
+    if args.summary_only:
+        print(summarize(args.spec))
+        return
+    done = run_experiment(args.spec, jobs=args.jobs, only=args.only)
+    print(f"{len(done)} runs finished; table: {Path(spec['out']) / 'table.md'}")
+
+
 def cmd_demo(args):
     from .demo import run_demo
 
@@ -241,6 +253,13 @@ def build_parser():
     s.add_argument("--vtk", action="store_true")
     s.add_argument("--out", required=True)
     s.set_defaults(fn=cmd_render)
+
+    s = sub.add_parser("experiment", help="run (or resume) an experiment grid and write its table")
+    s.add_argument("spec", help="experiment YAML (experiments/*.yaml)")
+    s.add_argument("--jobs", type=int, default=2, help="runs at a time, one CPU thread each")
+    s.add_argument("--only", help="run only the runs whose id contains this text")
+    s.add_argument("--summary-only", action="store_true", help="only rebuild the table and plots")
+    s.set_defaults(fn=cmd_experiment)
 
     s = sub.add_parser("demo", help="small end-to-end run on generated 2D plates")
     s.add_argument("--out", default="results/demo")

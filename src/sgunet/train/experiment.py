@@ -95,9 +95,23 @@ def _job(args):
     return run["id"]
 
 
+def ensure_data(spec: dict, workers: int) -> None:
+    """Generate (or complete) the spec's data set when it has a ``generate`` section."""
+    gen = spec.get("generate")
+    if not gen:
+        return
+    from ..data.generate import generate
+
+    summary = generate(gen["scenario"], spec["data"], gen["splits"], seed=gen.get("seed", 0), workers=workers,
+                       steps=gen.get("steps"), options=gen.get("options", {}))
+    if summary["failed"]:
+        raise RuntimeError(f"{spec['data']}: {summary['failed']} trajectories could not be generated")
+
+
 def run_experiment(spec_path, jobs: int = 2, only: str | None = None) -> list[str]:
-    """Run every unfinished run of the spec, ``jobs`` at a time (one thread each)."""
+    """Generate missing data, then run every unfinished run of the spec, ``jobs`` at a time."""
     spec = load_spec(spec_path)
+    ensure_data(spec, jobs)
     pending = [r for r in run_list(spec) if not (Path(spec["out"]) / "runs" / f"{r['id']}.json").exists()
                and (only is None or only in r["id"])]
     log.info("%s: %d runs to do", spec["name"], len(pending))

@@ -1,0 +1,34 @@
+import json
+
+import yaml
+
+from sgunet.train.experiment import run_experiment, run_list
+
+
+def _spec(tmp_path, plate_data, name, grid, pretrained=None):
+    spec = {"name": name, "data": str(plate_data), "out": str(tmp_path / "results" / name),
+            "runs_dir": str(tmp_path / "runs" / name), "steps": 6, "evaluate": ["test"], "evaluate_limit": 1,
+            "overrides": ["model.latent=16", "train.batch_size=2", "train.valid_every=3", "train.valid_trajectories=1"],
+            "models": {"sgunet": "sgunet_deformable_plate"}, "grid": grid}
+    if pretrained:
+        spec["pretrained"] = pretrained
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
+    pre = _spec(tmp_path, plate_data, "pre", [{"models": ["sgunet"], "methods": ["scratch"], "fractions": [1],
+                                                "seeds": [0]}])
+    assert run_experiment(pre, jobs=1) == ["sgunet_scratch_f1_s0"]
+    ckpt = str(tmp_path / "runs" / "pre" / "sgunet_scratch_f1_s0" / "best.pt")
+    grid = [{"models": ["sgunet"], "methods": ["scratch", "uniform"], "fractions": [1, 2], "seeds": [1]}]
+    ft = _spec(tmp_path, plate_data, "ft", grid, {"sgunet": ckpt})
+    ids = sorted(r["id"] for r in run_list(yaml.safe_load(ft.read_text())))
+    assert ids == ["sgunet_scratch_f1_s1", "sgunet_scratch_f2_s1", "sgunet_uniform_f1_s1", "sgunet_uniform_f2_s1"]
+    assert sorted(run_experiment(ft, jobs=1, only="f2")) == ["sgunet_scratch_f2_s1", "sgunet_uniform_f2_s1"]
+    assert sorted(run_experiment(ft, jobs=1)) == ["sgunet_scratch_f1_s1", "sgunet_uniform_f1_s1"]  # the rest is kept
+    result = json.loads((tmp_path / "results" / "ft" / "runs" / "sgunet_uniform_f2_s1.json").read_text())
+    assert result["train_trajectories"] == 3 and result["scores"]["test"]["rmse_all"]["n"] == 1
+    table = (tmp_path / "results" / "ft" / "table.md").read_text()
+    assert "| sgunet | Fine-tuned (uni) |" in table and "1/2 data" in table
