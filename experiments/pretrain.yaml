@@ -10,7 +10,7 @@ generate: {scenario: abcd, splits: {train: 405, valid: 22, test: 23}, seed: 0, o
 out: results/pretrain
 runs_dir: runs/pretrain
 reshuffle: false
-steps: 2500
+steps: 1500
 overrides: [train.valid_every=250, train.valid_trajectories=8, train.checkpoint_every=250, train.log_every=50,
             train.lr=3.0e-4, train.lr_final=3.0e-5]
 evaluate: [valid, train]
