@@ -1,6 +1,6 @@
 """FEA generator timings; prints JSON. Usage: python benchmarks/fem.py [--quick]
 
-One 50-step 2D trajectory; one 3D load step on ~1,300 and ~4,000 vertices; generation throughput
+One 50-step 2D trajectory; a 3D load step (mean over a 100-step path) on ~1,300 and ~4,000 vertices; generation throughput
 with 1 and 2 workers (2D plates)."""
 import argparse
 import json
@@ -24,12 +24,12 @@ def main():
         tr = scenarios.deformable_plate(seed)
         t.append(time.perf_counter() - t0)
     out["plate2d_50_steps_s"] = {"median": float(np.median(t)), "runs": t, "linear_solver": tr["attrs"]["linear_solver"]}
-    for target in (1300, 4000):
+    for label, target in (("1300", 1300), ("4000", 5600)):  # the mesher undershoots large targets
         t0 = time.perf_counter()
-        tr = scenarios.deforming_plate(0, steps=10, target_vertices=target)
+        tr = scenarios.deforming_plate(0, steps=100, target_vertices=target)
         a = tr["attrs"]
-        out[f"plate3d_{target}"] = {"vertices": int((tr["node_type"] != 1).sum()), "s_per_step": a["wall_time"] / 10,
-                                   "newton_per_step": a["newton_iterations"] / 10, "total_s": time.perf_counter() - t0}
+        out[f"plate3d_{label}"] = {"vertices": int((tr["node_type"] != 1).sum()), "s_per_step": a["wall_time"] / 100,
+                                   "newton_per_step": a["newton_iterations"] / 100, "total_s": time.perf_counter() - t0}
     n = 8 if args.quick else 16
     for workers in (1, 2):
         t0 = time.perf_counter()
