@@ -1,0 +1,48 @@
+import json
+
+import pytest
+
+from sgunet.cli import main
+
+FAST = ["model.latent=16", "train.batch_size=2", "train.valid_every=4", "train.valid_trajectories=1"]
+
+
+def run(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+def test_info_json(capsys):
+    code, out, _ = run(["info", "sgunet_deformable_plate", "--json"], capsys)
+    info = json.loads(out)
+    assert code == 0 and info["receptive_field"] == 9 and info["parameters"] > 500_000
+
+
+def test_train_evaluate_render_export_finetune(plate_data, tmp_path, capsys):
+    r = tmp_path / "run"
+    assert run(["train", "sgunet_deformable_plate", *FAST, "--data", str(plate_data), "--out", str(r),
+                "--steps", "4"], capsys)[0] == 0
+    code, out, _ = run(["evaluate", str(r), "--data", str(plate_data), "--json"], capsys)
+    assert code == 0 and json.loads(out)["num_trajectories"] == 2
+    assert (r / "eval_test.json").exists()
+    code, out, _ = run(["render", str(r), "--data", str(plate_data), "--traj", "1", "--gif", "--vtk",
+                        "--out", str(tmp_path / "pic")], capsys)
+    assert code == 0 and (tmp_path / "pic.png").stat().st_size > 1000 and (tmp_path / "pic.gif").exists()
+    assert (tmp_path / "pic.xdmf").exists()
+    assert run(["export", "--data", str(plate_data), "--format", "vtk", "--out", str(tmp_path / "vtk")],
+               capsys)[0] == 0
+    code, out, _ = run(["finetune", "sgunet_deformable_plate", *FAST, "--pretrained", str(r / "last.pt"),
+                        "--mapping", "first-n", "--data", str(plate_data), "--out", str(tmp_path / "ft"),
+                        "--dry-run"], capsys)
+    assert code == 0 and "copied" in out.splitlines()[-1]
+    code, _, err = run(["finetune", "sgunet_deformable_plate", "model.latent=32", "--pretrained", str(r / "last.pt"),
+                        "--data", str(plate_data), "--out", str(tmp_path / "ft2"), "--dry-run"], capsys)
+    assert code == 2 and "latent sizes differ" in err
+
+
+def test_missing_data_folder_is_a_clear_error(tmp_path, capsys):
+    code, _, err = run(["train", "mgn_deformable_plate", "--data", str(tmp_path), "--out", str(tmp_path / "r")],
+                       capsys)
+    assert code == 2 and "no meta.json" in err
