@@ -9,3 +9,4 @@ sgunet experiment experiments/table2.yaml --jobs 2 --only _f16_
 sgunet experiment experiments/ablations.yaml --jobs 2
 sgunet experiment experiments/table2.yaml --jobs 2 --only _f8_
 sgunet experiment experiments/table2.yaml --jobs 2
+sgunet experiment experiments/table3.yaml --jobs 2
