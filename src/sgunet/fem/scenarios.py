@@ -79,8 +79,10 @@ def _rigid_path(start, end, steps):
     return [start + (end - start) * k / steps for k in range(steps + 1)]
 
 
-def _solve_with_obstacle(scene: Scene, obstacle: RigidObstacle, fixed, start, end, steps, linear_solver, pen_tol):
-    solver = QuasiStaticSolver(scene.elastic, fixed, [obstacle], linear_solver=linear_solver, penetration_tol=pen_tol)
+def _solve_with_obstacle(scene: Scene, obstacle: RigidObstacle, fixed, start, end, steps, linear_solver, pen_tol,
+                         max_iter: int = 60):
+    solver = QuasiStaticSolver(scene.elastic, fixed, [obstacle], linear_solver=linear_solver, penetration_tol=pen_tol,
+                               max_iter=max_iter)
 
     def apply_load(s, x):
         obstacle.offset = start + (end - start) * s
@@ -112,7 +114,10 @@ def deformable_plate(seed: int, steps: int = 50, linear_solver: str = "auto", ta
     h = mean_edge_length(pts, tri)
     obstacle = RigidObstacle(Capsule(center, center, radius), np.arange(len(pts)), stiffness=100.0 * young, dim=2)
     fixed = pts[:, 1] < 1e-9 * height
-    solver, states, offsets = _solve_with_obstacle(scene, obstacle, fixed, start, end, steps, linear_solver, 0.01 * h)
+    # auxetic plates converge slowly (the eigen-projected Hessian of lam < 0 is far from exact):
+    # 2D iterations cost milliseconds, so allow many
+    solver, states, offsets = _solve_with_obstacle(scene, obstacle, fixed, start, end, steps, linear_solver, 0.01 * h,
+                                                   max_iter=300)
     scene.node_type[: len(pts)][fixed] = CLAMPED
     params = {"poisson": poisson, "young": young, "radius": float(radius), "depth": float(depth),
               "element_size": h}
