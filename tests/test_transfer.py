@@ -150,3 +150,16 @@ def test_finetune_from_checkpoint_runs_and_improves(plate_data, tmp_path):
 
     losses = [float(r["loss"]) for r in csv.DictReader(open(tmp_path / "ft" / "log.csv")) if r["loss"]]
     assert len(losses) == 6 and np.mean(losses[-2:]) < np.mean(losses[:2])
+
+
+def test_shipped_abcd_mini_checkpoint_transfers_to_the_2d_plate():
+    from sgunet.config import load_config
+    from sgunet.train.finetune import make_prepare, resolve_pretrained
+    from sgunet.train.simulator import LearnedSimulator
+
+    path = resolve_pretrained("abcd-mini")
+    assert path.stat().st_size < 10e6
+    sim = LearnedSimulator(load_config("sgunet_deformable_plate")["model"])
+    _, report = make_prepare("abcd-mini", "uniform")(sim)
+    inits = [r["init"] for r in report["tensors"].values()]
+    assert inits.count("mean") > 0 and inits.count("random") > 0

@@ -133,6 +133,7 @@ class TrajectoryStore:
         group = f"traj_{index:06d}"
         fd, tmp = tempfile.mkstemp(dir=self.root, prefix=f".{shard.name}.", suffix=".tmp")
         os.close(fd)
+        os.chmod(tmp, 0o644)
         try:
             if shard.exists():
                 shutil.copyfile(shard, tmp)

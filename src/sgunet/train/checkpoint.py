@@ -23,6 +23,7 @@ def save_checkpoint(path, state: dict) -> None:
         state["config"] = json.dumps(state["config"])
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     os.close(fd)
+    os.chmod(tmp, 0o644)  # mkstemp makes files private; checkpoints are meant to be shared
     try:
         torch.save(state, tmp)
         os.replace(tmp, path)

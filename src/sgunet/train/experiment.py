@@ -153,7 +153,7 @@ def summarize(spec_path) -> Path:
     fractions = sorted({r["fraction"] for r in results})
     lines = [f"# {spec['name']}", "", spec.get("description", "").strip(), "",
              f"Regenerate: `{spec.get('command', 'sgunet experiment ' + str(spec_path))}`", "",
-             f"{split} rollout RMSE ({metric}) from the best-validation checkpoint, mean ± std over seeds; "
+             f"{split} rollout RMSE ({metric}) from the best-validation checkpoint, mean ± std over seeds (n = seeds); "
              f"{spec['steps']} training steps per run.", "",
              "| model | method | " + " | ".join("all data" if f == 1 else f"1/{f} data" for f in fractions) + " |",
              "|---|---|" + "---|" * len(fractions)]
@@ -167,7 +167,7 @@ def summarize(spec_path) -> Path:
             cells.append(_fmt(vals))
         label = METHOD_LABELS.get(method, method) + (f" [{tag}]" if tag else "")
         lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
-    lines += ["", "| run | train traj | best valid | test RMSE | wall s |", "|---|---|---|---|---|"]
+    lines += ["", f"| run | train traj | best valid | {split} RMSE | wall s |", "|---|---|---|---|---|"]
     for r in results:
         lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | "
                      f"{r['scores'][split][metric]['mean']:.4g} | {r['wall_time_s']:.0f} |")
