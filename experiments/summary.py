@@ -1,7 +1,10 @@
 """Print the README summary of the experiments from their run JSONs (no number typed by hand).
 
-Usage: python experiments/summary.py"""
+Usage: python experiments/summary.py [--readme]   (--readme rewrites README.md between its markers)"""
+import contextlib
+import io
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -51,5 +54,20 @@ def main():
               f"{off.mean() if len(off) else float('nan'):.4g} (n={len(off)}), SguNet FT-Uniform at 1/16")
 
 
+def update_readme():
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        main()
+    readme = Path("README.md")
+    text = readme.read_text()
+    start, end = "<!-- experiments:start -->", "<!-- experiments:end -->"
+    head, rest = text.split(start)
+    _, tail = rest.split(end)
+    block = (f"{start}\nOutput of `python experiments/summary.py` (test rollout RMSE from the best-validation "
+             f"checkpoint, mean ± std over seeds; paper values beside ours — different data and units, so only the "
+             f"orderings compare):\n\n{buf.getvalue().strip()}\n{end}")
+    readme.write_text(head + block + tail)
+
+
 if __name__ == "__main__":
-    main()
+    update_readme() if "--readme" in sys.argv else main()
