@@ -61,8 +61,7 @@ class Scene:
             s = np.zeros(len(self.cells))
             s[deform] = self.elastic.von_mises(x)
             stress.append(s)
-        attrs = {"scenario": scenario, "seed": int(seed), **{k: v for k, v in params.items()},
-                 **solver.stats.as_dict()}
+        attrs = {"scenario": scenario, "seed": int(seed), **params, **solver.stats.as_dict()}
         return {
             "mesh_pos": self.points.astype(np.float32),
             "world_pos": np.stack(frames).astype(np.float32),

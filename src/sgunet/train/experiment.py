@@ -80,7 +80,7 @@ def execute(spec: dict, run: dict) -> dict:
     for split in spec.get("evaluate", ["test"]):
         items = splits[split] if split != "train" else summary["train_items"]
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")])
-        scores[split] = {k: v for k, v in res["summary"].items()}
+        scores[split] = res["summary"]
     return {**run, "experiment": spec["name"], "config": cfg, "steps": spec["steps"],
             "train_trajectories": summary["train_trajectories"], "wall_time_s": time.perf_counter() - t0,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
