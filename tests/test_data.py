@@ -155,7 +155,13 @@ def test_export_xdmf_and_vtk(tmp_path, plate_data):
     import meshio
 
     t = TrajectoryStore(plate_data).load("train", 1)
-    export_trajectory(t, tmp_path / "traj.xdmf", "xdmf")
+    written = export_trajectory(t, tmp_path / "traj.xdmf", "xdmf")
+    assert all(p.exists() for p in written) and (tmp_path / "traj.h5").exists()
+    with meshio.xdmf.TimeSeriesReader(tmp_path / "traj.xdmf") as reader:
+        points, _ = reader.read_points_cells()
+        frames = [reader.read_data(k) for k in range(reader.num_steps)]
+    assert len(frames) == len(t["world_pos"]) and points.shape[0] == t["mesh_pos"].shape[0]
+    np.testing.assert_allclose(frames[-1][1]["displacement"][:, :2], t["world_pos"][-1] - t["mesh_pos"], atol=1e-6)
     paths = export_trajectory(t, tmp_path / "vtk", "vtk")
     m = meshio.read(paths[-1])
     np.testing.assert_allclose(m.points[:, :2], t["world_pos"][-1], atol=1e-6)

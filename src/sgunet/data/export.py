@@ -1,6 +1,7 @@
 """Export trajectories to VTK (one file per step) or XDMF time series through meshio, for ParaView."""
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -42,8 +43,10 @@ def export_trajectory(traj: dict, out, fmt: str = "xdmf", extra_point_data: dict
         return data
 
     if fmt == "xdmf":
+        out = out.resolve()
         out.parent.mkdir(parents=True, exist_ok=True)
-        with meshio.xdmf.TimeSeriesWriter(str(out)) as writer:
+        # meshio writes the heavy-data .h5 into the working directory, and the .xdmf refers to it by name
+        with contextlib.chdir(out.parent), meshio.xdmf.TimeSeriesWriter(out.name) as writer:
             writer.write_points_cells(_points3(rest), cells)
             for t in range(len(frames)):
                 writer.write_data(float(t), point_data=point_data(t), cell_data=cell_data(t))
