@@ -13,6 +13,10 @@ PAPER_T2 = {("mgn", "scratch"): (0.062391, 0.064114, 0.070436), ("mgn", "first-n
             ("mgn", "uniform"): (0.054644, 0.055432, 0.060024), ("sgunet", "scratch"): (0.059615, 0.063806, 0.064714),
             ("sgunet", "first-n"): (0.057769, 0.059909, 0.061929),
             ("sgunet", "uniform"): (0.056966, 0.057517, 0.057560)}
+PAPER_T3 = {("mgn", "scratch"): (0.007058, 0.007068, 0.007477), ("mgn", "first-n"): (0.005903, 0.006977, 0.006350),
+            ("mgn", "uniform"): (0.006363, 0.006523, 0.006535), ("sgunet", "scratch"): (0.006402, 0.006585, 0.007045),
+            ("sgunet", "first-n"): (0.006071, 0.005993, 0.006006),
+            ("sgunet", "uniform"): (0.006173, 0.006140, 0.006272)}
 
 
 def load(name):
@@ -25,6 +29,35 @@ def cell(runs, model, method, fraction, tag=""):
     return np.array(v)
 
 
+def mean_std(v) -> str:
+    return f"{v.mean():.4g} ± {v.std(ddof=1) if len(v) > 1 else 0:.2g} (n={len(v)})" if len(v) else "not run"
+
+
+def gain(scratch, finetuned) -> float:
+    """Relative improvement of fine-tuning over scratch in percent (positive = fine-tuning better)."""
+    return 100 * (scratch - finetuned) / scratch
+
+
+def table(runs, paper, fractions):
+    labels = ["all" if f == 1 else f"1/{f}" for f in fractions]
+    print("\n| model | method | " + " | ".join(f"{x} (ours) | {x} (paper)" for x in labels) + " |")
+    print("|---|---|" + "---|---|" * len(fractions))
+    for (model, method), values in paper.items():
+        cells = [f"{mean_std(cell(runs, model, method, f))} | {p}" for f, p in zip(fractions, values)]
+        if any(len(cell(runs, model, method, f)) for f in fractions):
+            print(f"| {model} | {method} | " + " | ".join(cells) + " |")
+
+
+def improvements(runs, paper, fractions):
+    for model in ("sgunet", "mgn"):
+        for i, f in enumerate(fractions):
+            a, b = cell(runs, model, "scratch", f), cell(runs, model, "uniform", f)
+            if len(a) and len(b):
+                ref = gain(paper[(model, "scratch")][i], paper[(model, "uniform")][i])
+                print(f"- {model}, {'all' if f == 1 else f'1/{f}'} data: FT-Uniform vs scratch "
+                      f"{gain(a.mean(), b.mean()):+.2f}% (paper {ref:+.2f}%)")
+
+
 def main():
     pre = load("pretrain")
     for r in pre:
@@ -33,25 +66,25 @@ def main():
               f"valid RMSE {s['valid']['rmse_all']['mean']:.4g} (paper 1M steps: SguNet 4.20e-4 / 4.27e-4, "
               f"MGN 8.32e-4 / 5.80e-4)")
     t2 = load("table2")
-    print("\n| model | method | all (ours) | all (paper) | 1/8 (ours) | 1/8 (paper) | 1/16 (ours) | 1/16 (paper) |")
-    print("|---|---|---|---|---|---|---|---|")
-    for (model, method), paper in PAPER_T2.items():
-        row = [f"| {model} | {method} "]
-        for f, p in zip((1, 8, 16), paper):
-            v = cell(t2, model, method, f)
-            ours = f"{v.mean():.4g} ± {v.std(ddof=1) if len(v) > 1 else 0:.2g} (n={len(v)})" if len(v) else "not run"
-            row.append(f"| {ours} | {p} ")
-        print("".join(row) + "|")
-    for model in ("sgunet", "mgn"):
-        a, b = cell(t2, model, "scratch", 16), cell(t2, model, "uniform", 16)
-        if len(a) and len(b):
-            print(f"\n{model}: FT-Uniform vs scratch at 1/16: {100 * (a.mean() - b.mean()) / a.mean():+.2f}% "
-                  f"(positive = fine-tuning better; paper SguNet: +11.05%)")
+    print("\n**Table 2, 2D deformable plate** (results/table2/table.md)")
+    table(t2, PAPER_T2, (1, 8, 16))
+    print()
+    improvements(t2, PAPER_T2, (1, 8, 16))
+    t3 = load("table3")
+    if t3:
+        print("\n**Table 3, 3D deforming plate** (results/table3/table.md)")
+        table(t3, PAPER_T3, (1, 4, 8))
+        print()
+        improvements(t3, PAPER_T3, (1, 4, 8))
     ab = load("ablations")
+    print("\n**Ablations, 2D plate at 1/16** (results/ablations/table.md)\n")
     if ab:
         on, off = cell(ab, "sgunet", "uniform", 16, "l2sp"), cell(t2, "sgunet", "uniform", 16)
-        print(f"\nL2-SP (lambda 1e-3) on: {on.mean():.4g} (n={len(on)}) vs off: "
-              f"{off.mean() if len(off) else float('nan'):.4g} (n={len(off)}), SguNet FT-Uniform at 1/16")
+        print(f"- L2-SP, SguNet FT-Uniform: lambda = 1e-3 {mean_std(on)} vs lambda = 0 {mean_std(off)}")
+    for method in ("scratch", "uniform"):
+        pooled, flat = cell(t2, "sgunet", method, 16), cell(t2, "mgn", method, 16)
+        print(f"- DFS-pooling U-Net (SguNet) vs no U-Net (MGN, same encoder/decoder, equal parameters), {method}: "
+              f"{mean_std(pooled)} vs {mean_std(flat)}")
 
 
 def update_readme():
