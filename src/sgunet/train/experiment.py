@@ -90,6 +90,8 @@ def execute(spec: dict, run: dict) -> dict:
 def _job(args):
     spec, run = args
     path = Path(spec["out"]) / "runs" / f"{run['id']}.json"
+    if path.exists():  # finished meanwhile by another process working on the same grid
+        return run["id"]
     result = execute(spec, run)
     _write_json(path, result)
     return run["id"]
