@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 PAPER_T2 = {("mgn", "scratch"): (0.062391, 0.064114, 0.070436), ("mgn", "first-n"): (0.056409, 0.057404, 0.058858),
             ("mgn", "uniform"): (0.054644, 0.055432, 0.060024), ("sgunet", "scratch"): (0.059615, 0.063806, 0.064714),
@@ -54,8 +55,9 @@ def improvements(runs, paper, fractions):
             a, b = cell(runs, model, "scratch", f), cell(runs, model, "uniform", f)
             if len(a) and len(b):
                 ref = gain(paper[(model, "scratch")][i], paper[(model, "uniform")][i])
+                welch = stats.ttest_ind(a, b, equal_var=False).pvalue if min(len(a), len(b)) > 1 else float("nan")
                 print(f"- {model}, {'all' if f == 1 else f'1/{f}'} data: FT-Uniform vs scratch "
-                      f"{gain(a.mean(), b.mean()):+.2f}% (paper {ref:+.2f}%)")
+                      f"{gain(a.mean(), b.mean()):+.2f}% (Welch t-test p = {welch:.2f}; paper {ref:+.2f}%)")
 
 
 def main():

@@ -33,6 +33,12 @@ def test_train_evaluate_render_export_finetune(plate_data, tmp_path, capsys):
     assert (tmp_path / "pic.xdmf").exists()
     assert run(["export", "--data", str(plate_data), "--format", "vtk", "--out", str(tmp_path / "vtk")],
                capsys)[0] == 0
+    code, out, _ = run(["render", str(r), "--data", str(plate_data), "--reshuffle", "1", "--split", "test",
+                        "--out", str(tmp_path / "shuffled")], capsys)
+    assert code == 0 and (tmp_path / "shuffled.png").exists()
+    code, _, _ = run(["export", "--data", str(plate_data), "--split", "test", "--traj", "7",
+                      "--out", str(tmp_path / "x")], capsys)
+    assert "--traj 7 is outside split 'test' (2 trajectories)" in str(code)
     code, out, _ = run(["finetune", "sgunet_deformable_plate", *FAST, "--pretrained", str(r / "last.pt"),
                         "--mapping", "first-n", "--data", str(plate_data), "--out", str(tmp_path / "ft"),
                         "--dry-run"], capsys)

@@ -61,11 +61,25 @@ def cmd_generate(args):
     return 0 if summary["failed"] == 0 else 1
 
 
+def _stored_position(args) -> tuple[str, int]:
+    """(stored split, position) of trajectory ``--traj`` of ``--split``, as reshuffled for ``--reshuffle``."""
+    from .data.dataset import reshuffled_splits
+    from .data.storage import TrajectoryStore
+
+    splits = reshuffled_splits(TrajectoryStore(args.data), args.reshuffle)
+    if args.split not in splits:
+        raise SystemExit(f"{args.data}: no split '{args.split}' (it has {', '.join(splits)})")
+    split = splits[args.split]
+    if not 0 <= args.traj < len(split):
+        raise SystemExit(f"{args.data}: --traj {args.traj} is outside split '{args.split}' ({len(split)} trajectories)")
+    return split[args.traj]
+
+
 def cmd_export(args):
     from .data.export import export_trajectory
     from .data.storage import TrajectoryStore
 
-    traj = TrajectoryStore(args.data).load(args.split, args.traj)
+    traj = TrajectoryStore(args.data).load(*_stored_position(args))
     for p in export_trajectory(traj, args.out, args.format):
         print(p)
 
@@ -135,14 +149,14 @@ def cmd_render(args):
     from .train.rollout import rollout
     from .viz.render import animate, compare_frames
 
-    runs = args.run
+    item = _stored_position(args)
     truth_rows, preds = None, {}
-    for run in runs:
+    for run in args.run:
         sim, cfg = load_run(Path(run))
-        ds = TrajectoryDataset(args.data, args.split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"])
-        k = [p for _, p in ds.items].index(args.traj)
-        traj = ds.trajectory(k)
-        pred, _ = rollout(sim, traj, ds.topology(k), cfg["data"]["contact_radius"])
+        ds = TrajectoryDataset(args.data, args.split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"],
+                               items=[item])
+        traj = ds.trajectory(0)
+        pred, _ = rollout(sim, traj, ds.topology(0), cfg["data"]["contact_radius"])
         preds[Path(run).name] = pred
         truth_rows = traj
     rows = {**preds, "ground truth": truth_rows["world_pos"].astype(float)}
@@ -204,7 +218,9 @@ def build_parser():
     s = sub.add_parser("export", help="write a trajectory as XDMF or VTK for ParaView")
     s.add_argument("--data", required=True)
     s.add_argument("--split", default="train")
-    s.add_argument("--traj", type=int, default=0)
+    s.add_argument("--traj", type=int, default=0, help="position in the split")
+    s.add_argument("--reshuffle", type=int, default=0,
+                   help="use the splits as reshuffled for this experiment seed (0: the stored splits)")
     s.add_argument("--format", choices=["xdmf", "vtk"], default="xdmf")
     s.add_argument("--out", required=True)
     s.set_defaults(fn=cmd_export)
@@ -247,7 +263,9 @@ def build_parser():
     s.add_argument("run", nargs="+")
     s.add_argument("--data", required=True)
     s.add_argument("--split", default="test")
-    s.add_argument("--traj", type=int, default=0)
+    s.add_argument("--traj", type=int, default=0, help="position in the split")
+    s.add_argument("--reshuffle", type=int, default=0,
+                   help="use the splits as reshuffled for this experiment seed (0: the stored splits)")
     s.add_argument("--steps", type=int, nargs="*")
     s.add_argument("--gif", action="store_true")
     s.add_argument("--vtk", action="store_true")
