@@ -2,9 +2,10 @@ name: ablations
 description: >
   Beyond the paper, on the 2D plate at 1/16 of the training data (same data, seeds, steps and
   pre-trained checkpoint as experiments/table2.yaml): L2-SP on (lambda = 1e-3) for SguNet
-  fine-tuned with Uniform mapping. Its lambda = 0 counterpart is Table 2's "sgunet, Fine-tuned (uni),
-  1/16" row; the "no U-Net at equal parameters" counterpart of SguNet is Table 2's MGN row (the same
-  encoder and decoder with a flat 6-block Processor: 566,724 parameters, exactly SguNet's count).
+  fine-tuned with Uniform mapping, against Table 2's 1/16 runs, which this table includes: its lambda = 0
+  counterpart is the "sgunet, Fine-tuned (uni)" row; the "no U-Net at equal parameters" counterpart of each
+  SguNet row is the MGN row (the same encoder and decoder around a flat 6-block Processor: 566,724
+  parameters, exactly SguNet's count).
 command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/ablations.yaml
 data: /work/exp/plate2d
 generate: {scenario: deformable_plate, splits: {train: 675, valid: 135, test: 135}, seed: 0}
@@ -17,5 +18,6 @@ evaluate: [test]
 evaluate_limit: 45
 models: {sgunet: sgunet_deformable_plate}
 pretrained: {sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}
+include: [{out: results/table2, fractions: [16]}]
 grid:
   - {models: [sgunet], methods: [uniform], fractions: [16], seeds: [1, 2, 3], l2sp: 0.001, tag: l2sp}

@@ -2,7 +2,7 @@ import json
 
 import yaml
 
-from sgunet.train.experiment import run_experiment, run_list
+from sgunet.train.experiment import run_experiment, run_list, summarize
 
 
 def _spec(tmp_path, plate_data, name, grid, pretrained=None):
@@ -32,3 +32,14 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     assert result["train_trajectories"] == 3 and result["scores"]["test"]["rmse_all"]["n"] == 1
     table = (tmp_path / "results" / "ft" / "table.md").read_text()
     assert "| sgunet | Fine-tuned (uni) |" in table and "1/2 data" in table
+
+    # an ablation grid tabulates its own runs beside the included reference runs of another grid
+    ab = _spec(tmp_path, plate_data, "ab", [{"models": ["sgunet"], "methods": ["uniform"], "fractions": [2],
+                                             "seeds": [1], "l2sp": 0.01, "tag": "l2sp"}], {"sgunet": ckpt})
+    spec = yaml.safe_load(ab.read_text())
+    spec["include"] = [{"out": str(tmp_path / "results" / "ft"), "fractions": [2]}]
+    ab.write_text(yaml.safe_dump(spec))
+    assert run_experiment(ab, jobs=1) == ["sgunet_uniform_f2_s1_l2sp"]
+    table = summarize(ab).read_text()
+    assert "| sgunet | Fine-tuned (uni) [l2sp] |" in table and "| sgunet | From scratch |" in table
+    assert "all data" not in table  # only the included fraction

@@ -133,7 +133,15 @@ def run_experiment(spec_path, jobs: int = 2, only: str | None = None) -> list[st
 
 # ------------------------------------------------------------------ tables and plots
 def _results(spec) -> list[dict]:
-    return [json.loads(p.read_text()) for p in sorted((Path(spec["out"]) / "runs").glob("*.json"))]
+    """The spec's finished runs, plus the runs of other experiments that ``include`` names as
+    reference rows ({out: results/..., fractions: [...]}, e.g. an ablation's lambda = 0 counterpart)."""
+    runs = [json.loads(p.read_text()) for p in sorted((Path(spec["out"]) / "runs").glob("*.json"))]
+    for ref in spec.get("include", []):
+        for p in sorted((Path(ref["out"]) / "runs").glob("*.json")):
+            r = json.loads(p.read_text())
+            if r["fraction"] in ref.get("fractions", [r["fraction"]]):
+                runs.append(r)
+    return runs
 
 
 def _fmt(values) -> str:
