@@ -177,10 +177,14 @@ def summarize(spec_path) -> Path:
             cells.append(_fmt(vals))
         label = METHOD_LABELS.get(method, method) + (f" [{tag}]" if tag else "")
         lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
-    lines += ["", f"| run | train traj | best valid | {split} RMSE | wall s |", "|---|---|---|---|---|"]
+    evaluated = spec.get("evaluate", ["test"])
+    lines += ["", "| run | train traj | best valid (during training) | "
+              + " | ".join(f"{s} RMSE" for s in evaluated) + " | wall s |", "|---|---|---|" + "---|" * len(evaluated)
+              + "---|"]
     for r in results:
-        lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | "
-                     f"{r['scores'][split][metric]['mean']:.4g} | {r['wall_time_s']:.0f} |")
+        scores = " | ".join(f"{r['scores'][s][metric]['mean']:.4g}" if s in r["scores"] else "–" for s in evaluated)
+        lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | {scores} | "
+                     f"{r['wall_time_s']:.0f} |")
     for f in fractions:
         curves = {}
         for model, method, tag in keys:
