@@ -7,7 +7,7 @@ description: >
   SguNet row is the MGN row (the same encoder and decoder around a flat 6-block Processor: 566,724
   parameters, exactly SguNet's count).
 command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/ablations.yaml
-data: /work/exp/plate2d
+data: data/plate2d
 generate: {scenario: deformable_plate, splits: {train: 675, valid: 135, test: 135}, seed: 0}
 out: results/ablations
 runs_dir: runs/ablations

@@ -5,7 +5,7 @@ description: >
   0.2 (a few hundred to ~1,000 vertices per pair, vs the paper's 4,445), 20 load steps. Scaled down:
   800 training steps at the paper's batch sizes (4 and 2); the paper trains 1M steps on 20,000 simulations.
 command: sgunet experiment experiments/pretrain.yaml
-data: /work/exp/abcd_mini02
+data: data/abcd_mini
 generate: {scenario: abcd, splits: {train: 405, valid: 22, test: 23}, seed: 0, options: {pool_size: 40, element_size: 0.2}}
 out: results/pretrain
 runs_dir: runs/pretrain

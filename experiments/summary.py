@@ -60,6 +60,14 @@ def improvements(runs, paper, fractions):
                       f"{gain(a.mean(), b.mean()):+.2f}% (Welch t-test p = {welch:.2f}; paper {ref:+.2f}%)")
 
 
+def trivial(name):
+    path = Path("results", name, "trivial_baselines.json")
+    if path.exists():
+        b = json.loads(path.read_text())["mean_over_seeds"]
+        print(f"\nPredictors that learn nothing, on the same test trajectories (experiments/trivial_baselines.py): "
+              f"rest {b['rest']['mean']:.4g}, rigid follow of the obstacle {b['follow']['mean']:.4g}")
+
+
 def main():
     pre = load("pretrain")
     for r in pre:
@@ -72,12 +80,14 @@ def main():
     table(t2, PAPER_T2, (1, 8, 16))
     print()
     improvements(t2, PAPER_T2, (1, 8, 16))
+    trivial("table2")
     t3 = load("table3")
     if t3:
         print("\n**Table 3, 3D deforming plate** (results/table3/table.md)")
         table(t3, PAPER_T3, (1, 4, 8))
         print()
         improvements(t3, PAPER_T3, (1, 4, 8))
+        trivial("table3")
     ab = load("ablations")
     print("\n**Ablations, 2D plate at 1/16** (results/ablations/table.md)\n")
     if ab:

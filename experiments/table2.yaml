@@ -6,7 +6,7 @@ description: >
   Scaled down: 400 training steps per run at batch 8 (the paper fine-tunes 20k steps at batch 16),
   validation on 10 trajectories every 100 steps, test RMSE on the first 45 of the 135 reshuffled test trajectories.
 command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/table2.yaml
-data: /work/exp/plate2d
+data: data/plate2d
 generate: {scenario: deformable_plate, splits: {train: 675, valid: 135, test: 135}, seed: 0}
 out: results/table2
 runs_dir: runs/table2

@@ -7,7 +7,7 @@ description: >
   paper trains 500k steps at batch 16), validation on 3 trajectories every 100 steps, test RMSE on the first 10
   of the 20 reshuffled test trajectories.
 command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/table3.yaml
-data: /work/exp/plate3d
+data: data/plate3d
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 0, steps: 100,
            options: {target_vertices: 500}}
 out: results/table3

@@ -1,0 +1,50 @@
+"""Test RMSE of two predictors that learn nothing, on exactly the test trajectories an experiment scores
+(each seed's reshuffled test split, first ``evaluate_limit``), to tell what a learned model's RMSE means:
+
+- ``rest``: every node stays at its rest position;
+- ``follow``: every free node moves rigidly with the obstacle's mean displacement.
+
+Usage: python experiments/trivial_baselines.py SPEC > results/<name>/trivial_baselines.json"""
+import json
+import sys
+
+import numpy as np
+
+from sgunet.data.dataset import reshuffled_splits
+from sgunet.data.storage import TrajectoryStore
+from sgunet.train.experiment import load_spec, run_list
+from sgunet.train.metrics import mean_std, rollout_rmse
+
+OBSTACLE, NORMAL = 1, 0
+
+
+def predictions(traj: dict) -> dict:
+    truth = traj["world_pos"].astype(np.float64)
+    rest = np.broadcast_to(traj["mesh_pos"], truth.shape).astype(np.float64)
+    obstacle = traj["node_type"] == OBSTACLE
+    shift = (truth[:, obstacle] - truth[:1, obstacle]).mean(axis=1)  # [T, d]
+    follow = truth.copy()
+    follow[:, traj["node_type"] == NORMAL] = truth[:1, traj["node_type"] == NORMAL] + shift[:, None]
+    return {"rest": rest, "follow": follow}
+
+
+def main(spec_path: str) -> dict:
+    spec = load_spec(spec_path)
+    store = TrajectoryStore(spec["data"])
+    seeds = sorted({r["seed"] for r in run_list(spec)})
+    scores = {}
+    for seed in seeds:
+        items = reshuffled_splits(store, seed if spec.get("reshuffle", True) else 0)["test"]
+        per = {"rest": [], "follow": []}
+        for split, position in items[: spec.get("evaluate_limit")]:
+            traj = store.load(split, position)
+            truth = traj["world_pos"].astype(np.float64)
+            for name, pred in predictions(traj).items():
+                per[name].append(rollout_rmse(pred, truth, traj["node_type"] != OBSTACLE)["rmse_all"])
+        scores[seed] = {name: mean_std(v) for name, v in per.items()}
+    over_seeds = {name: mean_std(scores[s][name]["mean"] for s in seeds) for name in ("rest", "follow")}
+    return {"spec": spec_path, "data": spec["data"], "per_seed": scores, "mean_over_seeds": over_seeds}
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(sys.argv[1]), indent=2))
