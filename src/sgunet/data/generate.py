@@ -57,17 +57,10 @@ def _local_results(tasks, workers):
         for t in tasks:
             yield simulate(*t)
         return
-    import multiprocessing as mp
-    import signal
-    import sys
+    from ..parallel import spawn_pool
 
-    # a SIGTERM (job scheduler, kill) must also stop the workers: leaving the "with" terminates them
-    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    try:
-        with mp.get_context("spawn").Pool(workers) as pool:
-            yield from pool.imap_unordered(_simulate_star, tasks)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    with spawn_pool(workers) as pool:
+        yield from pool.imap_unordered(_simulate_star, tasks)
 
 
 def _simulate_star(args):

@@ -11,7 +11,6 @@ from __future__ import annotations
 import itertools
 import json
 import logging
-import multiprocessing as mp
 import os
 import tempfile
 import time
@@ -19,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
+from ..parallel import spawn_pool
 
 log = logging.getLogger(__name__)
 METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "uniform": "Fine-tuned (uni)"}
@@ -123,7 +124,7 @@ def run_experiment(spec_path, jobs: int = 2, only: str | None = None) -> list[st
             done.append(_job((spec, r)))
             log.info("finished %s", done[-1])
     else:
-        with mp.get_context("spawn").Pool(jobs, maxtasksperchild=1) as pool:
+        with spawn_pool(jobs, maxtasksperchild=1) as pool:
             for run_id in pool.imap_unordered(_job, [(spec, r) for r in pending]):
                 done.append(run_id)
                 log.info("finished %s (%d/%d)", run_id, len(done), len(pending))

@@ -1,0 +1,19 @@
+"""A spawn-context process pool whose workers also stop when the parent gets SIGTERM."""
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import signal
+import sys
+
+
+@contextlib.contextmanager
+def spawn_pool(workers: int, **kwargs):
+    """``multiprocessing`` pool (spawn: safe with torch and gmsh). A SIGTERM (job scheduler, ``kill``)
+    becomes ``SystemExit(143)``, so leaving the ``with`` terminates the workers instead of orphaning them."""
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    try:
+        with mp.get_context("spawn").Pool(workers, **kwargs) as pool:
+            yield pool
+    finally:
+        signal.signal(signal.SIGTERM, previous)
