@@ -55,9 +55,10 @@ def improvements(runs, paper, fractions):
             a, b = cell(runs, model, "scratch", f), cell(runs, model, "uniform", f)
             if len(a) and len(b):
                 ref = gain(paper[(model, "scratch")][i], paper[(model, "uniform")][i])
-                welch = stats.ttest_ind(a, b, equal_var=False).pvalue if min(len(a), len(b)) > 1 else float("nan")
+                test = (f"Welch t-test p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.2f}"
+                        if min(len(a), len(b)) > 1 else f"n = {len(a)} / {len(b)} seeds, no test")
                 print(f"- {model}, {'all' if f == 1 else f'1/{f}'} data: FT-Uniform vs scratch "
-                      f"{gain(a.mean(), b.mean()):+.2f}% (Welch t-test p = {welch:.2f}; paper {ref:+.2f}%)")
+                      f"{gain(a.mean(), b.mean()):+.2f}% ({test}; paper {ref:+.2f}%)")
 
 
 def trivial(name):
