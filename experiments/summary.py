@@ -69,6 +69,18 @@ def trivial(name):
               f"rest {b['rest']['mean']:.4g}, rigid follow of the obstacle {b['follow']['mean']:.4g}")
 
 
+def grid_section(name, title, paper, fractions):
+    """Table, gains over scratch and trivial baselines of one grid; returns its runs."""
+    runs = load(name)
+    if runs:
+        print(f"\n**{title}** (results/{name}/table.md)")
+        table(runs, paper, fractions)
+        print()
+        improvements(runs, paper, fractions)
+        trivial(name)
+    return runs
+
+
 def main():
     pre = load("pretrain")
     for r in pre:
@@ -76,19 +88,8 @@ def main():
         print(f"pretrain {r['model']}: {r['steps']} steps, train RMSE {s['train']['rmse_all']['mean']:.4g}, "
               f"valid RMSE {s['valid']['rmse_all']['mean']:.4g} (paper 1M steps: SguNet 4.20e-4 / 4.27e-4, "
               f"MGN 8.32e-4 / 5.80e-4)")
-    t2 = load("table2")
-    print("\n**Table 2, 2D deformable plate** (results/table2/table.md)")
-    table(t2, PAPER_T2, (1, 8, 16))
-    print()
-    improvements(t2, PAPER_T2, (1, 8, 16))
-    trivial("table2")
-    t3 = load("table3")
-    if t3:
-        print("\n**Table 3, 3D deforming plate** (results/table3/table.md)")
-        table(t3, PAPER_T3, (1, 4, 8))
-        print()
-        improvements(t3, PAPER_T3, (1, 4, 8))
-        trivial("table3")
+    t2 = grid_section("table2", "Table 2, 2D deformable plate", PAPER_T2, (1, 8, 16))
+    grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8))
     ab = load("ablations")
     print("\n**Ablations, 2D plate at 1/16** (results/ablations/table.md)\n")
     if ab:

@@ -10,16 +10,14 @@ import sys
 
 import numpy as np
 
-from sgunet.data.dataset import reshuffled_splits
 from sgunet.data.storage import TrajectoryStore
-from sgunet.train.experiment import load_spec, run_list
+from sgunet.train.experiment import experiment_splits, load_spec, run_list
 from sgunet.train.metrics import mean_std, rollout_rmse
 
 OBSTACLE, NORMAL = 1, 0
 
 
-def predictions(traj: dict) -> dict:
-    truth = traj["world_pos"].astype(np.float64)
+def predictions(traj: dict, truth: np.ndarray) -> dict:
     rest = np.broadcast_to(traj["mesh_pos"], truth.shape).astype(np.float64)
     obstacle = traj["node_type"] == OBSTACLE
     shift = (truth[:, obstacle] - truth[:1, obstacle]).mean(axis=1)  # [T, d]
@@ -34,12 +32,12 @@ def main(spec_path: str) -> dict:
     seeds = sorted({r["seed"] for r in run_list(spec)})
     scores = {}
     for seed in seeds:
-        items = reshuffled_splits(store, seed if spec.get("reshuffle", True) else 0)["test"]
+        items = experiment_splits(spec, seed)["test"]
         per = {"rest": [], "follow": []}
         for split, position in items[: spec.get("evaluate_limit")]:
             traj = store.load(split, position)
             truth = traj["world_pos"].astype(np.float64)
-            for name, pred in predictions(traj).items():
+            for name, pred in predictions(traj, truth).items():
                 per[name].append(rollout_rmse(pred, truth, traj["node_type"] != OBSTACLE)["rmse_all"])
         scores[seed] = {name: mean_std(v) for name, v in per.items()}
     over_seeds = {name: mean_std(scores[s][name]["mean"] for s in seeds) for name in ("rest", "follow")}

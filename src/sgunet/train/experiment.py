@@ -56,20 +56,26 @@ def _write_json(path: Path, obj) -> None:
     os.replace(tmp, path)
 
 
+def experiment_splits(spec: dict, seed: int) -> dict:
+    """The splits a run of ``seed`` uses: reshuffled per seed unless the spec says ``reshuffle: false``."""
+    from ..data.dataset import reshuffled_splits
+    from ..data.storage import TrajectoryStore
+
+    return reshuffled_splits(TrajectoryStore(spec["data"]), seed if spec.get("reshuffle", True) else 0)
+
+
 def execute(spec: dict, run: dict) -> dict:
     """Train and score one run; returns its result record."""
     import torch
 
     from ..config import load_config
-    from ..data.dataset import reshuffled_splits
-    from ..data.storage import TrajectoryStore
     from .evaluate import evaluate_run
     from .finetune import make_prepare
     from .loop import train
 
     torch.set_num_threads(1)
     cfg = load_config(spec["models"][run["model"]], list(spec.get("overrides", [])) + run["overrides"])
-    splits = reshuffled_splits(TrajectoryStore(spec["data"]), run["seed"] if spec.get("reshuffle", True) else 0)
+    splits = experiment_splits(spec, run["seed"])
     prepare = None
     if run["method"] != "scratch":
         prepare = make_prepare(spec["pretrained"][run["model"]], run["method"], run["l2sp"])
