@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import two_tets, two_triangles
+from helpers import two_tets, two_triangles
 from sgunet.graph.hetero import build_sample, build_topology, contact_edges
 from sgunet.mesh import MeshError
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import small_cfg
+from helpers import small_cfg
 from sgunet.config import load_config
 from sgunet.graph.batch import collate
 from sgunet.graph.hetero import build_sample, build_topology

@@ -80,7 +80,10 @@ def test_true_delta_gives_zero_rmse(plate_data):
     traj, topo = ds.trajectory(0), ds.topology(0)
     world = traj["world_pos"].astype(np.float64)
 
-    def oracle(batch, t):
+    steps = iter(range(len(world) - 1))
+
+    def oracle(batch):
+        t = next(steps)
         return torch.from_numpy(world[t + 1] - world[t])
 
     pred, _ = rollout(LearnedSimulator(cfg()["model"]), traj, topo, 0.12, predict_delta=oracle)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import small_cfg
+from helpers import small_cfg
 from sgunet.models import build_model
 from sgunet.transfer.mapping import TransferError, first_n_map, transfer_weights, uniform_map
 from sgunet.transfer.regularization import L2SP

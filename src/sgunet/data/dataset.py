@@ -44,10 +44,12 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             positions of normal nodes (0 for evaluation).
         fraction: keep 1/fraction of the trajectories (seeded).
         items: explicit ``[(split, position), ...]`` instead of all of ``split`` (reshuffled splits).
+        allow_discontinuous: accept trajectories that jump between equilibrium branches (see
+            ``storage.check_continuity``); refused with a clear error by default.
     """
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
-                 fraction: int = 1, seed: int = 0, items=None):
+                 fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -56,6 +58,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         keep = select_fraction(len(items), fraction, seed)
         self.items = [(str(items[i][0]), int(items[i][1])) for i in keep]
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
+        self.allow_discontinuous = allow_discontinuous
         self._traj, self._topo = {}, {}
         entries = {sp: self.store.split_entries(sp) for sp in {sp for sp, _ in self.items}}
         self.steps = [entries[sp][p]["num_steps"] - 1 for sp, p in self.items]
@@ -68,7 +71,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         """The k-th kept trajectory (arrays, cached) and its topology."""
         if k not in self._traj:
             split, position = self.items[k]
-            traj = self.store.load(split, position)
+            traj = self.store.load(split, position, self.allow_discontinuous)
             source = f"{self.store.root}/{split}[{position}]"
             self._topo[k] = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"),
                                            traj.get("lame"), self.ratios, source=source)
@@ -79,18 +82,30 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.trajectory(k)
         return self._topo[k]
 
-    def __getitem__(self, item):
-        index, noise_seed = item if isinstance(item, tuple) else (item, 0)
+    def locate(self, index: int) -> tuple[int, int]:
+        """Sample ``index`` -> (kept trajectory k, time step t)."""
         k = int(np.searchsorted(self.offsets, index, side="right") - 1)
-        t = int(index - self.offsets[k])
-        traj, topo = self.trajectory(k), self.topology(k)
-        x_t = traj["world_pos"][t].astype(np.float64)
+        return k, int(index - self.offsets[k])
+
+    def noisy_state(self, k: int, t: int, noise_seed: int) -> np.ndarray:
+        """x^t of trajectory k [N, d] with training noise on the normal nodes."""
+        x_t = self.trajectory(k)["world_pos"][t].astype(np.float64)
         if self.noise_std > 0:
-            normal = ~np.isin(topo.node_type, KINEMATIC_TYPES)
+            normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
             noise = np.random.default_rng(noise_seed).normal(0.0, self.noise_std, x_t.shape)
             x_t = x_t + noise * normal[:, None]  # the target x^{t+1} - x_t then corrects the noise
-        return build_sample(topo, traj["mesh_pos"].astype(np.float64), x_t,
+        return x_t
+
+    def sample_at(self, k: int, x_t: np.ndarray, t: int) -> dict:
+        """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t."""
+        traj = self.trajectory(k)
+        return build_sample(self.topology(k), traj["mesh_pos"].astype(np.float64), x_t,
                             traj["world_pos"][t + 1].astype(np.float64), self.contact_radius)
+
+    def __getitem__(self, item):
+        index, noise_seed = item if isinstance(item, tuple) else (item, 0)
+        k, t = self.locate(index)
+        return self.sample_at(k, self.noisy_state(k, t, noise_seed), t)
 
 
 class StepBatchSampler(torch.utils.data.Sampler):
@@ -110,9 +125,3 @@ class StepBatchSampler(torch.utils.data.Sampler):
             idx = rng.integers(0, self.num_samples, self.batch_size)
             seeds = rng.integers(0, 2 ** 31, self.batch_size)
             yield [(int(i), int(s)) for i, s in zip(idx, seeds)]
-
-
-def make_loader(dataset, batch_size, seed, start_step, end_step, rank=0, num_workers=0):
-    sampler = StepBatchSampler(len(dataset), batch_size, seed, start_step, end_step, rank)
-    return torch.utils.data.DataLoader(dataset, batch_sampler=sampler, collate_fn=collate, num_workers=num_workers,
-                                       persistent_workers=False)

@@ -8,7 +8,7 @@ import traceback
 
 import numpy as np
 
-from .storage import TrajectoryStore
+from .storage import MAX_STEP_JUMP, DataError, TrajectoryStore, check_continuity
 
 log = logging.getLogger(__name__)
 SPLIT_CODES = {"train": 0, "valid": 1, "test": 2}
@@ -39,16 +39,21 @@ def simulate(scenario: str, split: str, index: int, base_seed: int, steps: int, 
     from ..fem.scenarios import SCENARIOS
 
     fn = SCENARIOS[scenario]["fn"]
-    failures = []
+    failures, discontinuous = [], 0
     for attempt in range(max_attempts):
         seed = task_seed(base_seed, split, index, attempt)
         try:
             traj = fn(seed, steps=steps, **options)
+            check_continuity(traj, f"{scenario} seed {seed}")
             traj["attrs"]["attempt"] = attempt
-            return {"split": split, "index": index, "traj": traj, "failures": failures}
+            return {"split": split, "index": index, "traj": traj, "failures": failures,
+                    "discontinuous": discontinuous}
+        except DataError as exc:  # snapped between equilibrium branches: replaced like a failed simulation
+            discontinuous += 1
+            failures.append(f"seed {seed}: discontinuous: {exc}")
         except Exception as exc:  # noqa: BLE001 - every failure is reported, then replaced by a new seed
             failures.append(f"seed {seed}: {type(exc).__name__}: {exc}")
-    return {"split": split, "index": index, "traj": None, "failures": failures,
+    return {"split": split, "index": index, "traj": None, "failures": failures, "discontinuous": discontinuous,
             "error": traceback.format_exc(limit=1)}
 
 
@@ -106,9 +111,11 @@ def generate(scenario: str, out, counts: dict[str, int], seed: int = 0, workers:
     from tqdm import tqdm
 
     written, failed, replaced = 0, 0, 0
+    discontinuous = int(store.meta.get("rejected_discontinuous", 0))
     t0 = time.perf_counter()
     with tqdm(total=len(tasks), desc=f"generate {scenario}", disable=not progress, unit="traj") as bar:
         for res in results:
+            discontinuous += res["discontinuous"]
             for msg in res["failures"]:
                 log.warning("%s %s/%d: simulation failed (%s)", scenario, res["split"], res["index"], msg)
             if res["traj"] is None:
@@ -120,5 +127,6 @@ def generate(scenario: str, out, counts: dict[str, int], seed: int = 0, workers:
                 written += 1
             bar.update(1)
     wall = time.perf_counter() - t0
+    store.update_meta(rejected_discontinuous=discontinuous, max_step_jump=MAX_STEP_JUMP)
     return {"written": written, "skipped": skipped, "failed": failed, "replaced_seeds": replaced,
-            "wall_time": wall, "out": str(out)}
+            "rejected_discontinuous": discontinuous, "wall_time": wall, "out": str(out)}

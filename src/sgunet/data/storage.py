@@ -70,6 +70,37 @@ def validate_trajectory(traj: dict, source: str) -> None:
             raise DataError(f"{source}: field '{name}' has NaN/inf values (first at index {bad})")
 
 
+MAX_STEP_JUMP = 0.5  # largest stored per-step motion of a deformable node, in mean edge lengths
+
+
+def largest_step_jump(traj: dict) -> tuple[float, int, int]:
+    """``(jump, step, node)``: the largest per-step motion of a normal (deformable, free) node in
+    units of the mean rest edge length of the cells that hold normal nodes; ``step`` t is the move
+    from frame t to t+1."""
+    from ..mesh import mean_edge_length
+
+    normal = np.asarray(traj["node_type"]) == 0
+    world = np.asarray(traj["world_pos"], np.float64)
+    if not normal.any() or len(world) < 2:
+        return 0.0, 0, 0
+    cells = np.asarray(traj["cells"])
+    h = mean_edge_length(np.asarray(traj["mesh_pos"], np.float64), cells[normal[cells].any(axis=1)])
+    motion = np.linalg.norm(np.diff(world[:, normal], axis=0), axis=2)  # [T-1, N_normal]
+    t, i = np.unravel_index(int(np.argmax(motion)), motion.shape)
+    return float(motion[t, i] / h), int(t), int(np.flatnonzero(normal)[i])
+
+
+def check_continuity(traj: dict, source: str, max_jump: float = MAX_STEP_JUMP) -> None:
+    """Refuse a trajectory in which a deformable node moves more than ``max_jump`` mean edge
+    lengths in one stored step: the plate snapped between equilibrium branches, and no model that
+    sees one state can know which branch comes next."""
+    jump, t, node = largest_step_jump(traj)
+    if jump > max_jump:
+        raise DataError(f"{source}: field 'world_pos' jumps at step {t} -> {t + 1}: node {node} moves "
+                        f"{jump:.2f} mean edge lengths (limit {max_jump}); a discontinuous path "
+                        f"(set data.allow_discontinuous=true to train on it anyway)")
+
+
 class TrajectoryStore:
     """Reads and appends trajectories of a data set folder."""
 
@@ -160,8 +191,9 @@ class TrajectoryStore:
         self._write_meta()
 
     # ---------------------------------------------------------------- reading
-    def load(self, split: str, position: int) -> dict:
-        """Trajectory at ``position`` of the split's index order, validated."""
+    def load(self, split: str, position: int, allow_discontinuous: bool = True) -> dict:
+        """Trajectory at ``position`` of the split's index order, validated (and checked for
+        continuity unless ``allow_discontinuous``)."""
         import h5py
 
         entries = self.split_entries(split)
@@ -180,4 +212,6 @@ class TrajectoryStore:
         except OSError as exc:
             raise DataError(f"{path}: cannot read shard (truncated or corrupt file?): {exc}") from exc
         validate_trajectory(traj, source)
+        if not allow_discontinuous:
+            check_continuity(traj, source)
         return traj

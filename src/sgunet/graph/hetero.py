@@ -22,7 +22,8 @@ from ..mesh import MeshError, cell_adjacency, cell_edges, validate_mesh
 from .pooling import build_hierarchy, pooled_levels
 
 NUM_NODE_TYPES = 4  # MeshGraphNets codes used here: 0 normal, 1 obstacle/actuator, 3 clamped
-KINEMATIC_TYPES = (1, 3)
+NORMAL, OBSTACLE, CLAMPED = 0, 1, 3
+KINEMATIC_TYPES = (OBSTACLE, CLAMPED)
 
 
 def _both_directions(pairs: np.ndarray) -> np.ndarray:

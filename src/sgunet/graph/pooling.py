@@ -4,7 +4,7 @@ Algorithm 1 read with the adjacency test the text implies ("explore adjacent nod
 material"): a depth-first walk from the smallest unvisited node visits unvisited neighbours of
 the same material in ascending index order; nodes are numbered into clusters in visiting order,
 a new cluster starting every ``ratio`` nodes and at every new root whose predecessor cluster
-is not empty. Implemented with an explicit stack (no recursion limit), O(n + e).
+is not empty. The walk runs in SciPy's compiled depth-first search (no recursion limit).
 """
 from __future__ import annotations
 
@@ -25,17 +25,18 @@ def symmetric_csr(edge_index: np.ndarray, num_nodes: int, material: np.ndarray |
         raise ValueError(f"edge_index must have shape (2, E), got {edge_index.shape}")
     if edge_index.size and (edge_index.min() < 0 or edge_index.max() >= num_nodes):
         raise ValueError(f"edge_index refers to node {int(edge_index.max())} of only {num_nodes}")
+    from scipy.sparse import coo_matrix
+
     src = np.concatenate([edge_index[0], edge_index[1]]).astype(np.int64)
     dst = np.concatenate([edge_index[1], edge_index[0]]).astype(np.int64)
     keep = src != dst
     if material is not None:
         keep &= material[src] == material[dst]
-    src, dst = src[keep], dst[keep]
-    key = np.unique(src * num_nodes + dst)
-    src, dst = key // num_nodes, key % num_nodes
-    indptr = np.zeros(num_nodes + 1, np.int64)
-    np.cumsum(np.bincount(src, minlength=num_nodes), out=indptr[1:])
-    return indptr, dst
+    # COO -> CSR in compiled code: duplicates summed, column indices sorted within each row
+    graph = coo_matrix((np.ones(int(keep.sum()), np.int8), (src[keep], dst[keep])), shape=(num_nodes, num_nodes)).tocsr()
+    graph.sum_duplicates()
+    graph.sort_indices()
+    return graph.indptr.astype(np.int64), graph.indices.astype(np.int64)
 
 
 def dfs_clusters(edge_index, num_nodes: int, ratio: int, material=None) -> np.ndarray:
@@ -55,41 +56,37 @@ def dfs_clusters(edge_index, num_nodes: int, ratio: int, material=None) -> np.nd
         if material.shape != (num_nodes,):
             raise ValueError(f"material must have shape ({num_nodes},), got {material.shape}")
     indptr, indices = symmetric_csr(edge_index, num_nodes, material)
-    # plain Python lists: element access on them is several times faster than on NumPy arrays
-    nxt = indptr[:-1].tolist()
-    end = indptr[1:].tolist()
-    nbr = indices.tolist()
-    visited = bytearray(num_nodes)
-    clusters = [0] * num_nodes
-    cid, cnt, used = -1, 0, True  # "c.count(cid) > 0" holds initially: c is all -1
-    for root in range(num_nodes):
-        if visited[root]:
-            continue
-        if used:
-            cid, cnt, used = cid + 1, 0, False
-        stack, node = [], root
-        while True:
-            if node >= 0:  # visit: number it into the current cluster, then explore from it
-                visited[node] = 1
-                clusters[node] = cid
-                used = True
-                cnt += 1
-                if cnt >= ratio:
-                    cid, cnt, used = cid + 1, 0, False
-                stack.append(node)
-                node = -1
-            if not stack:
-                break
-            v = stack[-1]
-            p, e = nxt[v], end[v]
-            while p < e and visited[nbr[p]]:
-                p += 1
-            nxt[v] = min(p + 1, e)
-            if p == e:
-                stack.pop()
-            else:
-                node = nbr[p]
-    return np.asarray(clusters, dtype=np.int64)
+    order, sizes = _dfs_preorder(indptr, indices, num_nodes)
+    # a new cluster every ``ratio`` visited nodes and at every new root: cluster = first cluster
+    # of the node's component + (its position within the component) // ratio
+    comp_start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    first_cluster = np.concatenate([[0], np.cumsum(-(-sizes // ratio))[:-1]])
+    component = np.repeat(np.arange(len(sizes)), sizes)
+    clusters = np.empty(num_nodes, np.int64)
+    clusters[order] = first_cluster[component] + (np.arange(num_nodes) - comp_start[component]) // ratio
+    return clusters
+
+
+def _dfs_preorder(indptr: np.ndarray, indices: np.ndarray, num_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 1's visiting order at C speed: roots in ascending order (the smallest unvisited
+    node), then depth first, always to the smallest unvisited neighbour (sorted CSR rows).
+
+    One SciPy ``depth_first_order`` from a virtual super-root whose neighbours are the smallest
+    node of every connected component in ascending order: it finishes each component before it
+    returns to the super-root, so its preorder is exactly the root-by-root walk.
+    Returns (order [n], component sizes in visiting order [K])."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components, depth_first_order
+
+    graph = csr_matrix((np.ones(len(indices)), indices, indptr), shape=(num_nodes, num_nodes))
+    _, labels = connected_components(graph, directed=False)
+    roots = np.sort(np.unique(labels, return_index=True)[1])  # smallest node of each component
+    big = csr_matrix((np.ones(len(indices) + len(roots)), np.concatenate([indices, roots]),
+                      np.concatenate([indptr, [indptr[-1] + len(roots)]])), shape=(num_nodes + 1, num_nodes + 1))
+    big.has_sorted_indices = True  # rows are sorted already; the DFS takes neighbours in row order
+    order = depth_first_order(big, num_nodes, directed=True, return_predecessors=False)[1:]
+    sizes = np.bincount(labels)[labels[roots]]
+    return order.astype(np.int64), sizes
 
 
 def coarsen_edges(edge_index: np.ndarray, clusters: np.ndarray):

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ..data.dataset import TrajectoryDataset
 from .checkpoint import check_compatible, load_checkpoint
 from .loop import ratios_of
@@ -22,15 +24,27 @@ def load_run(run: Path, which: str = "best"):
     return sim, cfg
 
 
-def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None, items=None) -> dict:
-    """Rollout metrics of ``run``'s checkpoint on ``split`` (or on explicit ``items``)."""
+SERIES_KEYS = ("trajectory", "rmse_per_step", "prediction")
+
+
+def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None, items=None,
+                 keep_predictions: bool = False) -> dict:
+    """Rollout metrics of ``run``'s checkpoint on ``split`` (or on explicit ``items``): per trajectory,
+    mean ± std of every scalar, and the mean RMSE per step (``rmse_per_step`` [T-1], root of the
+    mean squared error over trajectories). With ``keep_predictions`` each per-trajectory record keeps
+    its rollout [T, N, d] (for pictures, without rolling out again)."""
     sim, cfg = load_run(Path(run), which)
-    ds = TrajectoryDataset(data, split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"], items=items)
+    ds = TrajectoryDataset(data, split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"], items=items,
+                           allow_discontinuous=True)
     per = []
     for k in range(len(ds.items) if limit is None else min(limit, len(ds.items))):
-        r = evaluate_trajectory(sim, ds.trajectory(k), ds.topology(k), cfg["data"]["contact_radius"], num_steps)
+        r = evaluate_trajectory(sim, ds.trajectory(k), ds.topology(k), cfg["data"]["contact_radius"], num_steps,
+                                keep_prediction=keep_predictions)
         r["trajectory"] = list(ds.items[k])
         per.append(r)
-    keys = [k for k in per[0] if k != "trajectory"]
+    keys = [k for k in per[0] if k not in SERIES_KEYS]
+    length = min(len(p["rmse_per_step"]) for p in per)
+    curve = np.sqrt(np.mean([np.square(p["rmse_per_step"][:length]) for p in per], axis=0))
     return {"run": str(run), "split": split, "checkpoint": which, "num_trajectories": len(per),
-            "summary": {k: mean_std(p[k] for p in per) for k in keys}, "per_trajectory": per}
+            "summary": {k: mean_std(p[k] for p in per) for k in keys}, "rmse_per_step": curve.tolist(),
+            "per_trajectory": per}

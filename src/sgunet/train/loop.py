@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..data.dataset import TrajectoryDataset, make_loader
+from ..data.dataset import StepBatchSampler, TrajectoryDataset
+from ..graph.batch import GraphBatch, collate
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
-from .rollout import evaluate_trajectory
+from .rollout import advance, evaluate_trajectory
 from .simulator import LearnedSimulator
 
 log = logging.getLogger(__name__)
@@ -45,8 +46,47 @@ def _distributed():
 
 
 def _lr_lambda(cfg_train: dict, total_steps: int):
+    """LR factor per step: linear warm-up over ``lr_warmup`` steps, then ``lr_schedule``
+    (``exponential`` or ``cosine``) from ``lr`` to ``lr_final`` at ``total_steps``."""
     ratio = cfg_train.get("lr_final", cfg_train["lr"]) / cfg_train["lr"]
-    return lambda step: ratio ** min(step / max(total_steps, 1), 1.0)
+    warmup = int(cfg_train.get("lr_warmup", 0))
+    schedule = cfg_train.get("lr_schedule", "exponential")
+    if schedule not in ("exponential", "cosine"):
+        raise ValueError(f"train.lr_schedule must be 'exponential' or 'cosine', got '{schedule}'")
+
+    def factor(step: int) -> float:
+        if step < warmup:
+            return (step + 1) / warmup
+        progress = min((step - warmup) / max(total_steps - warmup, 1), 1.0)
+        if schedule == "cosine":
+            return ratio + (1 - ratio) * 0.5 * (1 + np.cos(np.pi * progress))
+        return ratio ** progress
+
+    return factor
+
+
+def pushforward_batch(simulator, dataset: TrajectoryDataset, items: list, unroll: int) -> GraphBatch:
+    """A training batch whose inputs are the model's own predictions ("pushforward", Brandstetter
+    et al. 2022): each sample (trajectory k, step t) starts from the noisy true state at
+    t - unroll, is rolled ``unroll`` steps by the model without gradient, and is trained to reach
+    the true x^{t+1} from there. The model so learns to correct the errors it makes itself,
+    which i.i.d. input noise alone does not show it."""
+    located = [dataset.locate(index) for index, _ in items]
+    starts = [max(t - unroll, 0) for _, t in located]
+    states = [dataset.noisy_state(k, t0, seed) for (k, _), t0, (_, seed) in zip(located, starts, items)]
+    for j in range(unroll):
+        active = [n for n, ((_, t), t0) in enumerate(zip(located, starts)) if t0 + j < t]
+        if not active:
+            break
+        ks = [located[n][0] for n in active]
+        new = advance(simulator, [dataset.topology(k) for k in ks],
+                      [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
+                      [states[n] for n in active],
+                      [dataset.trajectory(k)["world_pos"][starts[n] + j + 1].astype(np.float64)
+                       for k, n in zip(ks, active)], dataset.contact_radius)
+        for n, x in zip(active, new):
+            states[n] = x
+    return collate([dataset.sample_at(k, x, t) for (k, t), x in zip(located, states)])
 
 
 def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | None = None, fraction: int = 1,
@@ -73,9 +113,11 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _lr_lambda(tc, steps))
     dc = cfg["data"]
     ratios = ratios_of(cfg["model"])
+    allow = bool(dc.get("allow_discontinuous", False))
     train_set = TrajectoryDataset(data_dir, "train", ratios, dc["contact_radius"], dc.get("noise_std", 0.0),
-                                  fraction=fraction, seed=seed, items=splits.get("train"))
-    valid_set = TrajectoryDataset(data_dir, "valid", ratios, dc["contact_radius"], items=splits.get("valid"))
+                                  fraction=fraction, seed=seed, items=splits.get("train"), allow_discontinuous=allow)
+    valid_set = TrajectoryDataset(data_dir, "valid", ratios, dc["contact_radius"], items=splits.get("valid"),
+                                  allow_discontinuous=allow)
     start, best, history = 0, float("inf"), []
     last_path = out / "last.pt"
     if resume and last_path.exists():
@@ -102,14 +144,21 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
             state["regularizer"] = regularizer.state_dict()
         save_checkpoint(path, state)
 
-    loader = make_loader(train_set, tc["batch_size"], seed, start, steps, rank, tc.get("num_workers", 0))
+    sampler = StepBatchSampler(len(train_set), tc["batch_size"], seed, start, steps, rank)
+    unroll = int(tc.get("pushforward", 0))
     log_path = out / "log.csv"
-    t_start, t_last, losses = time.perf_counter(), time.perf_counter(), []
+    # wall time counts across resumes, so validation can be plotted against training time
+    t_start = time.perf_counter() - (history[-1].get("wall_s", 0.0) if history else 0.0)
+    t_last, losses = time.perf_counter(), []
     from tqdm import tqdm
 
     bar = tqdm(total=steps, initial=start, desc=f"train {cfg.get('name', '')}", disable=not progress or rank != 0)
     step = start
-    for batch in loader:
+    for items in sampler:
+        if unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
+            batch = pushforward_batch(simulator, train_set, items, unroll)
+        else:
+            batch = collate([train_set[item] for item in items])
         simulator.train()
         loss = model(batch, accumulate=True)
         total = loss + (regularizer(simulator.model) if regularizer is not None else 0.0)
@@ -136,7 +185,7 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
         if step % tc.get("valid_every", 1000) == 0 or step == steps:
             rmse = validate(simulator, valid_set, dc["contact_radius"], tc.get("valid_trajectories", 10),
                             tc.get("valid_steps"))
-            history.append({"step": step, "valid_rmse": rmse})
+            history.append({"step": step, "valid_rmse": rmse, "wall_s": time.perf_counter() - t_start})
             with open(log_path, "a", newline="") as f:
                 csv.writer(f).writerow([step, "", "", "", rmse])
             if rmse < best:

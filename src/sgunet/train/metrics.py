@@ -1,20 +1,52 @@
-"""Rollout error metrics (MeshGraphNets convention: RMSE over steps, nodes and coordinates)."""
+"""Rollout error metrics (MeshGraphNets convention: RMSE over steps, nodes and coordinates) and the
+two predictors that learn nothing, against which every learned rollout is reported."""
 from __future__ import annotations
 
 import numpy as np
 
+from ..graph.hetero import NORMAL, OBSTACLE
+
 HORIZONS = (1, 10, 50)
+
+
+def step_errors(pred: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Mean squared error per step [T-1] over the ``mask`` [N] nodes; pred, truth [T, N, d]."""
+    return ((pred[1:, mask] - truth[1:, mask]) ** 2).mean(axis=(1, 2))
 
 
 def rollout_rmse(pred: np.ndarray, truth: np.ndarray, mask: np.ndarray, horizons=HORIZONS) -> dict:
     """pred, truth [T, N, d] (frame 0 = initial state); mask [N] nodes scored.
 
     Returns {"rmse_all": ..., "rmse_<h>": ...} over steps 1..h (h capped at T-1)."""
-    err = ((pred[1:, mask] - truth[1:, mask]) ** 2).mean(axis=(1, 2))  # per step
+    err = step_errors(pred, truth, mask)
     out = {"rmse_all": float(np.sqrt(err.mean()))}
     for h in horizons:
         out[f"rmse_{h}"] = float(np.sqrt(err[: min(h, len(err))].mean()))
     return out
+
+
+def trivial_predictions(traj: dict) -> dict[str, np.ndarray]:
+    """Rollouts [T, N, d] of the two predictors that learn nothing:
+
+    - ``rest``: every node stays where it is at frame 0;
+    - ``follow``: every normal node moves rigidly with the mean displacement of the obstacle
+      (actuator / driven) nodes; kinematic nodes follow the data.
+    """
+    truth = np.asarray(traj["world_pos"], np.float64)
+    node_type = np.asarray(traj["node_type"])
+    obstacle, normal = node_type == OBSTACLE, node_type == NORMAL
+    rest = np.broadcast_to(truth[:1], truth.shape).copy()
+    follow = truth.copy()
+    shift = (truth[:, obstacle] - truth[:1, obstacle]).mean(axis=1) if obstacle.any() else np.zeros_like(truth[:, 0])
+    follow[:, normal] = truth[:1, normal] + shift[:, None]
+    return {"rest": rest, "follow": follow}
+
+
+def baseline_rmse(traj: dict, mask: np.ndarray, num_frames: int) -> dict:
+    """``rest_rmse_all`` and ``follow_rmse_all`` over the first ``num_frames`` frames."""
+    truth = np.asarray(traj["world_pos"][:num_frames], np.float64)
+    return {f"{name}_rmse_all": rollout_rmse(pred[:num_frames], truth, mask)["rmse_all"]
+            for name, pred in trivial_predictions(traj).items()}
 
 
 def mean_std(values) -> dict:

@@ -1,0 +1,21 @@
+name: accuracy
+description: >
+  Training recipes against error accumulation (issue 13), SguNet on freshly generated 2D plates
+  with the continuity rule (150 / 20 / 20 trajectories, 50 steps, stored splits, not reshuffled).
+  2,000 steps at batch 8 per run; validation rollout RMSE on all 20 validation trajectories every
+  250 steps; recipes are compared on validation only, test RMSE is reported for the chosen one.
+command: sgunet experiment experiments/accuracy.yaml
+data: data/accuracy2d
+generate: {scenario: deformable_plate, splits: {train: 150, valid: 20, test: 20}, seed: 11}
+out: results/accuracy
+runs_dir: runs/accuracy
+reshuffle: false
+steps: 2000
+overrides: [train.batch_size=8, train.valid_every=250, train.valid_trajectories=20, train.checkpoint_every=250,
+            train.log_every=50, train.lr=3.0e-4, train.lr_final=3.0e-5]
+evaluate: [valid, test]
+models: {sgunet: sgunet_deformable_plate}
+grid:
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: old}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: pf1,
+     overrides: [train.pushforward=1, train.pushforward_after=250]}

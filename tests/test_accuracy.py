@@ -1,0 +1,108 @@
+"""Learnable data (the continuity rule), the trivial predictors, and the pushforward recipe."""
+import numpy as np
+import pytest
+import torch
+
+from sgunet.data import generate as generate_mod
+from sgunet.data.dataset import TrajectoryDataset
+from sgunet.fem import scenarios
+from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, largest_step_jump
+from sgunet.graph.batch import collate
+from sgunet.train.loop import _lr_lambda, pushforward_batch
+from sgunet.train.metrics import baseline_rmse, trivial_predictions
+from sgunet.train.rollout import advance
+from sgunet.train.simulator import LearnedSimulator
+
+from helpers import small_cfg
+
+
+def strip(t_steps=4, jump_at=None, jump=0.0):
+    """Two triangles (edge lengths 1, 1, 1, 1, sqrt 2; mean (4 + sqrt 2) / 5) moving right by 0.01
+    per step, plus a rigid one-triangle obstacle; node 2 jumps by ``jump`` at step ``jump_at``."""
+    pos = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [3.0, 0.0], [4.0, 0.0], [3.0, 1.0]])
+    cells = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
+    node_type = np.array([3, 0, 0, 0, 1, 1, 1])
+    world = np.stack([pos + [0.01 * t, 0.0] * (node_type != 3)[:, None] for t in range(t_steps + 1)])
+    if jump_at is not None:
+        world[jump_at + 1:, 2, 1] += jump
+    return {"mesh_pos": pos.astype(np.float32), "world_pos": world.astype(np.float32),
+            "cells": cells.astype(np.int32), "node_type": node_type.astype(np.int32),
+            "body": np.array([0, 0, 1], np.int32), "lame": np.ones((3, 2), np.float32)}
+
+
+def test_largest_step_jump_in_edge_lengths():
+    h = (4 + np.sqrt(2)) / 5
+    jump, step, node = largest_step_jump(strip(jump_at=2, jump=0.6))
+    assert step == 2 and node == 2 and jump == pytest.approx(np.hypot(0.01, 0.6) / h, rel=1e-5)
+    check_continuity(strip(jump_at=2, jump=0.3), "ok")  # 0.3 / 1.08 < 0.5
+    with pytest.raises(DataError, match=r"src: field 'world_pos' jumps at step 2 -> 3: node 2 moves 0\.55"):
+        check_continuity(strip(jump_at=2, jump=0.6), "src")
+
+
+def test_generator_replaces_discontinuous_trajectories(tmp_path, monkeypatch):
+    calls = []
+
+    def scenario(seed, steps, **_):
+        calls.append(seed)
+        traj = strip(steps, jump_at=1 if len(calls) == 1 else None, jump=2.0)
+        traj["attrs"] = {"seed": seed}
+        return traj
+
+    monkeypatch.setitem(scenarios.SCENARIOS, "deformable_plate", {"fn": scenario, "steps": 4, "splits": {"train": 1}})
+    summary = generate_mod.generate("deformable_plate", tmp_path / "d", {"train": 2}, steps=4, progress=False)
+    assert summary["written"] == 2 and summary["rejected_discontinuous"] == 1 and len(calls) == 3
+    store = TrajectoryStore(tmp_path / "d")
+    assert store.meta["rejected_discontinuous"] == 1 and store.meta["max_step_jump"] == 0.5
+    for p in range(2):
+        check_continuity(store.load("train", p), "stored")
+
+
+def test_loader_refuses_a_jump_unless_allowed(tmp_path):
+    store = TrajectoryStore(tmp_path / "d", create=True)
+    store.append("train", 0, strip(jump_at=1, jump=2.0))
+    with pytest.raises(DataError, match=r"train_0000\.h5:traj_000000: field 'world_pos' jumps at step 1 -> 2"):
+        TrajectoryDataset(tmp_path / "d", "train", [], 0.5).trajectory(0)
+    ds = TrajectoryDataset(tmp_path / "d", "train", [], 0.5, allow_discontinuous=True)
+    assert ds.trajectory(0)["world_pos"].shape == (5, 7, 2)
+
+
+def test_trivial_predictors_by_hand():
+    traj = strip(t_steps=2)
+    pred = trivial_predictions(traj)
+    # rest: the three normal nodes lag 0.01 * t behind; follow: they move with the obstacle (exact here)
+    np.testing.assert_allclose(pred["rest"][2], traj["world_pos"][0])
+    np.testing.assert_allclose(pred["follow"][:, :4], traj["world_pos"][:, :4], atol=1e-7)
+    mask = traj["node_type"] != 1  # 4 scored nodes, 3 of them move, one coordinate each
+    # per-step mean squared error of rest: 3 * (0.01 t)^2 / (4 nodes * 2 coords); steps 1, 2
+    expected = np.sqrt(np.mean([3 * (0.01 * t) ** 2 / 8 for t in (1, 2)]))
+    scores = baseline_rmse(traj, mask, 3)
+    assert scores["rest_rmse_all"] == pytest.approx(expected, rel=1e-5)
+    assert scores["follow_rmse_all"] == pytest.approx(0.0, abs=1e-7)
+
+
+def test_lr_warmup_then_cosine():
+    f = _lr_lambda({"lr": 1.0, "lr_final": 0.1, "lr_warmup": 10, "lr_schedule": "cosine"}, 110)
+    assert f(0) == pytest.approx(0.1) and f(9) == pytest.approx(1.0)
+    assert f(10) == pytest.approx(1.0) and f(60) == pytest.approx(0.55) and f(110) == pytest.approx(0.1)
+    g = _lr_lambda({"lr": 1.0, "lr_final": 0.01}, 100)
+    assert g(0) == 1.0 and g(50) == pytest.approx(0.1) and g(100) == pytest.approx(0.01)
+
+
+def test_pushforward_inputs_are_the_models_own_step(plate_data):
+    torch.manual_seed(0)
+    sim = LearnedSimulator(small_cfg())
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
+    items = [(3, 0), (int(ds.offsets[1]) + 5, 0), (0, 0)]  # (traj 0, t 3), (traj 1, t 5), (traj 0, t 0)
+    plain = collate([ds[i] for i in items])
+    assert torch.equal(pushforward_batch(sim, ds, items, 0).x_mesh, plain.x_mesh)
+    pushed = pushforward_batch(sim, ds, items, 1)
+    traj = ds.trajectory(0)
+    world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
+    (x3,) = advance(sim, [ds.topology(0)], [mesh_pos], [world[2]], [world[3]], 0.12)
+    n0 = ds.topology(0).num_mesh
+    # first sample: x^3 predicted from the true x^2; target corrects it to the true x^4
+    np.testing.assert_allclose(pushed.target_mesh[:n0].numpy(), world[4] - x3, atol=1e-6)
+    assert not np.allclose(x3, world[3])
+    # t = 0 has no earlier state: the sample is the plain one
+    n1 = ds.topology(1).num_mesh
+    assert torch.equal(pushed.x_mesh[n0 + n1:], plain.x_mesh[n0 + n1:])
