@@ -1,72 +1,84 @@
-"""Training-step time (forward + backward + Adam) of the Deformable Plate configs at batch 16,
-against a straightforward MGN (edge MLP on the concatenation, PyG-style) measured in the same run.
+"""Training steps/s (forward + backward + Adam) of the first version's path (fp32) against the
+bf16-autocast path, measured in the same run, with the achieved GFLOP/s of each
+(``torch.utils.flop_counter``): 2D deformable-plate configs at batch 16, 3D deforming-plate configs
+at batch 2. Prints JSON.
 
-Usage: python benchmarks/train_step.py [--data DIR]  (without --data it generates 16 plates)"""
+Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640]"""
 import argparse
 import json
 import tempfile
 import time
 
 import torch
+from torch.utils.flop_counter import FlopCounterMode
 
 from sgunet.config import load_config
-from sgunet.data.dataset import TrajectoryDataset
+from sgunet.data.generate import generate
 from sgunet.graph.batch import collate
-from sgunet.models import layers
-from sgunet.train.loop import ratios_of
+from sgunet.train.device import resolve_device
+from sgunet.train.loop import dataset_for
 from sgunet.train.simulator import LearnedSimulator
 
 
-def concat_forward(self, x_src, x_tgt, edge_index, e):
-    """The PyG-standard Graph-Net block: MLP on cat(x_i, x_j, e_ij)."""
-    e = e + self.edge_mlp(torch.cat([x_src[edge_index[0]], x_tgt[edge_index[1]], e], dim=1))
-    agg = layers.scatter_sum(e, edge_index[1], x_tgt.shape[0])
-    return x_tgt + self.node_mlp(torch.cat([x_tgt, agg], dim=1)), e
-
-
-def time_steps(cfg, batch, repeats):
-    torch.manual_seed(0)
-    sim = LearnedSimulator(cfg["model"])
-    opt = torch.optim.Adam(sim.parameters(), 1e-4)
-    times = []
-    for i in range(repeats + 2):
-        t0 = time.perf_counter()
+def step_fn(sim, opt, batch):
+    def step():
         loss = sim(batch, accumulate=True)
         opt.zero_grad()
         loss.backward()
         opt.step()
-        if i >= 2:
-            times.append(time.perf_counter() - t0)
-    times.sort()
-    return times[len(times) // 2]
+        return loss
+    return step
+
+
+def measure(cfg, batch, precision, repeats, device):
+    torch.manual_seed(0)
+    sim = LearnedSimulator(cfg["model"], precision=precision).to(device)
+    opt = torch.optim.Adam(sim.parameters(), 1e-4)
+    step = step_fn(sim, opt, batch)
+    for _ in range(2):
+        step()
+    with FlopCounterMode(display=False) as counter:
+        step()
+    times = []
+    for _ in range(repeats):
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        step()
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        times.append(time.perf_counter() - t0)
+    seconds = sorted(times)[len(times) // 2]
+    return {"s_per_step": seconds, "steps_per_s": 1 / seconds, "gflop_per_step": counter.get_total_flops() / 1e9,
+            "achieved_gflop_per_s": counter.get_total_flops() / 1e9 / seconds}
 
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("--data")
-    p.add_argument("--repeats", type=int, default=10)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--vertices-3d", type=int, default=640, help="3D plate size (Table 3 runs: ~640)")
     args = p.parse_args()
     torch.set_num_threads(1)
-    data = args.data
-    if data is None:
-        from sgunet.data.generate import generate
+    device = resolve_device(args.device)
+    out = {"benchmark": "train_step", "threads": torch.get_num_threads(), "device": str(device), "rows": []}
+    if device.type == "cuda":
+        out["card"] = torch.cuda.get_device_name(device)
+    cases = [("deformable_plate", 16, {}, ("sgunet_deformable_plate", "mgn_deformable_plate")),
+             ("deforming_plate", 2, {"target_vertices": args.vertices_3d},
+              ("sgunet_deforming_plate", "mgn_deforming_plate"))]
+    for scenario, batch_size, options, names in cases:
         data = tempfile.mkdtemp()
-        generate("deformable_plate", data, {"train": 16}, seed=0, steps=2, progress=False)
-    out = {"benchmark": "train_step", "batch_size": 16, "threads": 1, "rows": {}}
-    for name in ("sgunet_deformable_plate", "mgn_deformable_plate"):
-        cfg = load_config(name)
-        ds = TrajectoryDataset(data, "train", ratios_of(cfg["model"]), cfg["data"]["contact_radius"])
-        batch = collate([ds[(i * 2) % len(ds)] for i in range(16)])
-        out["rows"][name] = time_steps(cfg, batch, args.repeats)
-        if name.startswith("mgn"):
-            original = layers.GraphNetBlock.forward
-            layers.GraphNetBlock.forward = concat_forward
-            try:
-                out["rows"]["mgn_reference_concat"] = time_steps(cfg, batch, args.repeats)
-            finally:
-                layers.GraphNetBlock.forward = original
-    ref = out["rows"]["mgn_reference_concat"]
-    out["ratio_to_reference"] = {k: v / ref for k, v in out["rows"].items()}
+        generate(scenario, data, {"train": batch_size}, seed=0, steps=2, options=options, progress=False)
+        for name in names:
+            cfg = load_config(name)
+            ds = dataset_for(cfg, data, "train")
+            batch = collate([ds[(i * 2) % len(ds)] for i in range(batch_size)]).to(device)
+            row = {"config": name, "batch_size": batch_size, "mesh_nodes": int(batch.x_mesh.shape[0]),
+                   "fp32": measure(cfg, batch, "fp32", args.repeats, device),
+                   "bf16": measure(cfg, batch, "bf16", args.repeats, device)}
+            row["speedup_bf16_over_fp32"] = row["fp32"]["s_per_step"] / row["bf16"]["s_per_step"]
+            out["rows"].append(row)
     print(json.dumps(out, indent=2))
 
 

@@ -25,7 +25,6 @@ train:
   valid_trajectories: 10
   log_every: 50
   checkpoint_every: 500
-  num_workers: 0
   seed: 0
 transfer:
   mapping: uniform

@@ -99,7 +99,7 @@ def _train_common(args, prepare=None):
     out = Path(args.out)
     _setup_logging(out)
     summary = train(cfg, args.data, out, steps=args.steps, seed=args.seed, fraction=args.fraction,
-                    resume=args.resume, prepare=prepare)
+                    resume=args.resume, prepare=prepare, device=args.device, precision=args.precision)
     print(json.dumps({k: summary[k] for k in ("best_valid_rmse", "steps", "wall_time_s", "train_trajectories")}, indent=2))
 
 
@@ -132,7 +132,8 @@ def cmd_finetune(args):
 def cmd_evaluate(args):
     from .train.evaluate import evaluate_run
 
-    result = evaluate_run(args.run, args.data, args.split, args.checkpoint, args.steps, args.limit)
+    result = evaluate_run(args.run, args.data, args.split, args.checkpoint, args.steps, args.limit,
+                          device=args.device, precision=args.precision)
     Path(args.run, f"eval_{args.split}.json").write_text(json.dumps(result, indent=2))
     if args.json:
         print(json.dumps(result, indent=2))
@@ -142,28 +143,35 @@ def cmd_evaluate(args):
 
 
 def cmd_render(args):
-    from .data.dataset import TrajectoryDataset
+    import numpy as np
+
     from .data.export import export_trajectory
-    from .train.evaluate import load_run
-    from .train.loop import ratios_of
-    from .train.rollout import rollout
-    from .viz.render import animate, compare_frames
+    from .data.storage import TrajectoryStore
+    from .graph.hetero import OBSTACLE
+    from .train.evaluate import evaluate_run
+    from .train.metrics import step_errors, trivial_predictions
+    from .viz.render import animate, compare_frames, validation_curves
 
     item = _stored_position(args)
-    truth_rows, preds = None, {}
+    truth_rows, preds, curves = None, {}, {}
     for run in args.run:
-        sim, cfg = load_run(Path(run))
-        ds = TrajectoryDataset(args.data, args.split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"],
-                               items=[item])
-        traj = ds.trajectory(0)
-        pred, _ = rollout(sim, traj, ds.topology(0), cfg["data"]["contact_radius"])
-        preds[Path(run).name] = pred
-        truth_rows = traj
+        res = evaluate_run(run, args.data, args.split, items=[item], keep_predictions=True, device=args.device,
+                           precision=args.precision)
+        record = res["per_trajectory"][0]
+        preds[Path(run).name] = record.pop("prediction")
+        curves[Path(run).name] = list(enumerate(record["rmse_per_step"], start=1))
+    truth_rows = TrajectoryStore(args.data).load(*item)
+    truth = truth_rows["world_pos"].astype(float)
+    scored = truth_rows["node_type"] != OBSTACLE
+    for name, pred in trivial_predictions(truth_rows).items():
+        curves[f"{name} (trivial)"] = list(enumerate(np.sqrt(step_errors(pred, truth, scored)), start=1))
     rows = {**preds, "ground truth": truth_rows["world_pos"].astype(float)}
     last = len(truth_rows["world_pos"]) - 1
     steps = args.steps or sorted({last // 2, last})
     out = Path(args.out)
     print(compare_frames(rows, truth_rows["cells"], truth_rows["mesh_pos"], steps, out.with_suffix(".png")))
+    print(validation_curves(curves, out.with_name(out.stem + "_error.png"), title="RMSE against rollout step",
+                            xlabel="rollout step", ylabel="RMSE at that step"))
     if args.gif:
         print(animate(rows, truth_rows["cells"], truth_rows["mesh_pos"], out.with_suffix(".gif"),
                       stride=max(1, last // 40)))
@@ -181,14 +189,14 @@ def cmd_experiment(args):
     if args.summary_only:
         print(summarize(args.spec))
         return
-    done = run_experiment(args.spec, jobs=args.jobs, only=args.only)
+    done = run_experiment(args.spec, jobs=args.jobs, only=args.only, device=args.device, precision=args.precision)
     print(f"{len(done)} runs finished; table: {Path(spec['out']) / 'table.md'}")
 
 
 def cmd_demo(args):
     from .demo import run_demo
 
-    run_demo(Path(args.out), minutes=args.minutes)
+    run_demo(Path(args.out), minutes=args.minutes, device=args.device)
 
 
 # ------------------------------------------------------------------ parser
@@ -247,6 +255,7 @@ def build_parser():
             s.add_argument("--l2sp", type=float)
             s.add_argument("--keep-io", action="store_true", help="keep encoder/decoder MLPs when shapes match")
             s.add_argument("--dry-run", action="store_true", help="print the transfer report and stop")
+        _add_engine_options(s)
         s.set_defaults(fn=fn)
 
     s = sub.add_parser("evaluate", help="rollout RMSE of a run")
@@ -257,6 +266,7 @@ def build_parser():
     s.add_argument("--steps", type=int)
     s.add_argument("--limit", type=int)
     s.add_argument("--json", action="store_true")
+    _add_engine_options(s)
     s.set_defaults(fn=cmd_evaluate)
 
     s = sub.add_parser("render", help="prediction vs ground truth pictures")
@@ -270,6 +280,7 @@ def build_parser():
     s.add_argument("--gif", action="store_true")
     s.add_argument("--vtk", action="store_true")
     s.add_argument("--out", required=True)
+    _add_engine_options(s)
     s.set_defaults(fn=cmd_render)
 
     s = sub.add_parser("experiment", help="run (or resume) an experiment grid and write its table")
@@ -277,13 +288,22 @@ def build_parser():
     s.add_argument("--jobs", type=int, default=2, help="runs at a time, one CPU thread each")
     s.add_argument("--only", help="run only the runs whose id contains this text")
     s.add_argument("--summary-only", action="store_true", help="only rebuild the table and plots")
+    _add_engine_options(s)
     s.set_defaults(fn=cmd_experiment)
 
     s = sub.add_parser("demo", help="small end-to-end run on generated 2D plates")
     s.add_argument("--out", default="results/demo")
     s.add_argument("--minutes", type=float, default=8.0, help="training budget for both models together")
+    _add_engine_options(s, precision=False)
     s.set_defaults(fn=cmd_demo)
     return p
+
+
+def _add_engine_options(s, precision: bool = True) -> None:
+    s.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda or cuda:K")
+    if precision:
+        s.add_argument("--precision", choices=["fp32", "bf16"],
+                       help="model arithmetic: bf16 autocast for the MLPs (default: the config's, fp32)")
 
 
 def main(argv=None):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-import multiprocessing as mp
 import time
 from pathlib import Path
 
@@ -23,14 +22,17 @@ def _train_one(args):
     from .config import load_config
     from .train.loop import train
 
-    name, data, out, steps = args
+    name, data, out, steps, device = args
     torch.set_num_threads(1)
+    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {name.split('_')[0]}: %(message)s")
     cfg = load_config(name, OVERRIDES)
-    return name, train(cfg, data, out, steps=steps, seed=0, resume=True, progress=False)
+    return name, train(cfg, data, out, steps=steps, seed=0, resume=True, progress=False, device=device)
 
 
-def run_demo(out: Path, minutes: float = 8.0, steps: int = DEMO_STEPS) -> Path:
+def run_demo(out: Path, minutes: float = 8.0, steps: int = DEMO_STEPS, device: str = "auto") -> Path:
     from .data.generate import generate
+    from .data.storage import TrajectoryStore
+    from .parallel import spawn_pool
     from .train.evaluate import evaluate_run
     from .viz.render import compare_frames, validation_curves
 
@@ -41,24 +43,19 @@ def run_demo(out: Path, minutes: float = 8.0, steps: int = DEMO_STEPS) -> Path:
     data = out / "data"
     gen = generate("deformable_plate", data, DEMO_SPLITS, seed=0, workers=2)
     t_gen = time.perf_counter() - t0
-    jobs = [(name, str(data), str(out / "runs" / name), steps) for name in MODELS]
-    with mp.get_context("spawn").Pool(2) as pool:
+    jobs = [(name, str(data), str(out / "runs" / name), steps, device) for name in MODELS]
+    with spawn_pool(2) as pool:
         summaries = dict(pool.map(_train_one, jobs))
     t_train = time.perf_counter() - t0 - t_gen
-    results = {name: evaluate_run(out / "runs" / name, data, "test") for name in MODELS}
+    results = {name: evaluate_run(out / "runs" / name, data, "test", keep_predictions=True, device=device)
+               for name in MODELS}
     curves = validation_curves({n: [(h["step"], h["valid_rmse"]) for h in summaries[n]["history"]] for n in MODELS},
                                out / "validation_curves.png")
-    from .data.dataset import TrajectoryDataset
-    from .train.evaluate import load_run
-    from .train.loop import ratios_of
-    from .train.rollout import rollout
-
-    rows = {}
-    for name in MODELS:
-        sim, cfg = load_run(out / "runs" / name)
-        ds = TrajectoryDataset(data, "test", ratios_of(cfg["model"]), cfg["data"]["contact_radius"])
-        rows[name.split("_")[0]], _ = rollout(sim, ds.trajectory(0), ds.topology(0), cfg["data"]["contact_radius"])
-    traj = ds.trajectory(0)
+    rows = {name.split("_")[0]: results[name]["per_trajectory"][0].pop("prediction") for name in MODELS}
+    for r in results.values():
+        for p in r["per_trajectory"]:
+            p.pop("prediction", None)
+    traj = TrajectoryStore(data).load("test", 0)
     rows["ground truth"] = traj["world_pos"].astype(float)
     last = len(traj["world_pos"]) - 1
     picture = compare_frames(rows, traj["cells"], traj["mesh_pos"], [last // 2, last], out / "rollout_test0.png")

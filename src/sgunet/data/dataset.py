@@ -7,7 +7,7 @@ import math
 import numpy as np
 import torch
 
-from ..graph.batch import collate
+from ..mesh import mean_edge_length
 from ..graph.hetero import KINEMATIC_TYPES, build_topology, build_sample
 from .storage import DataError, TrajectoryStore
 
@@ -40,7 +40,9 @@ class TrajectoryDataset(torch.utils.data.Dataset):
 
     Args:
         root: data set folder; split: split name; ratios: pooling ratio per GUnet stage (``[]`` for MGN).
-        contact_radius: element-node contact radius; noise_std: std of the Gaussian noise added to the
+        contact_radius: element-node contact radius (absolute length); contact_radius_h: if given, the
+            radius in mean rest edge lengths of each mesh instead (contact edges then grow linearly
+            with mesh size); noise_std: std of the Gaussian noise added to the
             positions of normal nodes (0 for evaluation).
         fraction: keep 1/fraction of the trajectories (seeded).
         items: explicit ``[(split, position), ...]`` instead of all of ``split`` (reshuffled splits).
@@ -49,7 +51,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
     """
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
-                 fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False):
+                 fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
+                 contact_radius_h: float | None = None):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -58,7 +61,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         keep = select_fraction(len(items), fraction, seed)
         self.items = [(str(items[i][0]), int(items[i][1])) for i in keep]
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
-        self.allow_discontinuous = allow_discontinuous
+        self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
+        self._radius = {}
         self._traj, self._topo = {}, {}
         entries = {sp: self.store.split_entries(sp) for sp in {sp for sp, _ in self.items}}
         self.steps = [entries[sp][p]["num_steps"] - 1 for sp, p in self.items]
@@ -76,7 +80,14 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             self._topo[k] = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"),
                                            traj.get("lame"), self.ratios, source=source)
             self._traj[k] = traj
+            self._radius[k] = (self.contact_radius if self.contact_radius_h is None else
+                               self.contact_radius_h * mean_edge_length(traj["mesh_pos"], traj["cells"]))
         return self._traj[k]
+
+    def radius(self, k: int) -> float:
+        """Contact radius of trajectory k (absolute, or ``contact_radius_h`` x its mean edge length)."""
+        self.trajectory(k)
+        return self._radius[k]
 
     def topology(self, k: int):
         self.trajectory(k)
@@ -100,7 +111,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t."""
         traj = self.trajectory(k)
         return build_sample(self.topology(k), traj["mesh_pos"].astype(np.float64), x_t,
-                            traj["world_pos"][t + 1].astype(np.float64), self.contact_radius)
+                            traj["world_pos"][t + 1].astype(np.float64), self.radius(k))
 
     def __getitem__(self, item):
         index, noise_seed = item if isinstance(item, tuple) else (item, 0)

@@ -125,8 +125,11 @@ def deformable_plate(seed: int, steps: int = 50, linear_solver: str = "auto", ta
 
 # ------------------------------------------------------------------ 3D deforming plate (MeshGraphNets-like)
 def deforming_plate(seed: int, steps: int = 400, linear_solver: str = "auto", target_vertices: int = 1300,
-                    young: float = 1e5):
-    """Plate with holes clamped at x = 0, pushed down by a rigid sphere or capsule actuator."""
+                    young: float = 1e5, path_fraction: float = 1.0):
+    """Plate with holes clamped at x = 0, pushed down by a rigid sphere or capsule actuator.
+
+    ``path_fraction`` < 1 solves only the first part of the actuator's travel in ``steps`` steps
+    (``steps=10, path_fraction=0.1``: the first 10 steps of the 100-step path; used for timing)."""
     rng = np.random.default_rng(seed)
     length, width, thick = rng.uniform(0.8, 1.2), rng.uniform(0.3, 0.5), rng.uniform(0.05, 0.08)
     holes = []
@@ -148,7 +151,7 @@ def deforming_plate(seed: int, steps: int = 400, linear_solver: str = "auto", ta
     h = mean_edge_length(pts, tet)
     obstacle = RigidObstacle(Capsule(a, b, radius), np.arange(len(pts)), stiffness=10.0 * young, dim=3)
     depth = rng.uniform(0.15, 0.3)
-    start, end = np.zeros(3), np.array([0.0, 0.0, -depth - 0.005])
+    start, end = np.zeros(3), np.array([0.0, 0.0, -depth - 0.005]) * path_fraction
     fixed = pts[:, 0] < 1e-9
     solver, states, offsets = _solve_with_obstacle(scene, obstacle, fixed, start, end, steps, linear_solver, 0.01 * h)
     scene.node_type[: len(pts)][fixed] = CLAMPED

@@ -5,7 +5,7 @@ runs through the models exactly like one graph.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -36,23 +36,34 @@ class GraphBatch:
     mesh_graph: torch.Tensor
     elem_graph: torch.Tensor
     num_graphs: int
-    extras: dict = field(default_factory=dict)
 
     @property
     def elem_edge_index(self) -> torch.Tensor:
         """Level-0 element graph: static E-E edges followed by contact edges."""
         return torch.cat([self.edges["ee"], self.edges["contact"]], dim=1)
 
-    def to(self, device) -> "GraphBatch":
+    def apply(self, fn) -> "GraphBatch":
+        """A new batch with ``fn`` applied to every tensor (nested in dicts and lists too)."""
         def mv(v):
             if torch.is_tensor(v):
-                return v.to(device)
+                return fn(v)
             if isinstance(v, dict):
                 return {k: mv(x) for k, x in v.items()}
             if isinstance(v, list):
                 return [mv(x) for x in v]
             return v
         return GraphBatch(**{k: mv(getattr(self, k)) for k in self.__dataclass_fields__})
+
+    def to(self, device, non_blocking: bool = False) -> "GraphBatch":
+        """The batch on ``device`` (itself if it is there already)."""
+        device = torch.device(device)
+        if self.x_mesh.device == device:
+            return self
+        return self.apply(lambda t: t.to(device, non_blocking=non_blocking))
+
+    def pin_memory(self) -> "GraphBatch":
+        """Page-locked host copies, for asynchronous copies to a GPU."""
+        return self.apply(lambda t: t.pin_memory())
 
 
 def collate(samples: list[dict]) -> GraphBatch:

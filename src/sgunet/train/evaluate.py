@@ -5,21 +5,25 @@ from pathlib import Path
 
 import numpy as np
 
-from ..data.dataset import TrajectoryDataset
+from .device import resolve_device
 from .checkpoint import check_compatible, load_checkpoint
-from .loop import ratios_of
+from .loop import dataset_for
 from .metrics import mean_std
 from .rollout import evaluate_trajectory
 from .simulator import LearnedSimulator
 
 
-def load_run(run: Path, which: str = "best"):
+def load_run(run: Path, which: str = "best", device: str | None = "auto", precision: str | None = None):
+    """The simulator of a run folder's ``best``/``last`` checkpoint (or a checkpoint file) on
+    ``device``, in ``precision`` (default: the one it was trained in), and its config."""
     path = run / f"{which}.pt" if run.is_dir() else run
     state = load_checkpoint(path)
     cfg = state["config"]
-    sim = LearnedSimulator(cfg["model"], cfg["train"].get("loss_on_elements", True))
+    sim = LearnedSimulator(cfg["model"], cfg["train"].get("loss_on_elements", True),
+                           precision or cfg["train"].get("precision", "fp32"))
     check_compatible(sim, state["model"], str(path))
     sim.load_state_dict(state["model"])
+    sim.to(resolve_device(device))
     sim.eval()
     return sim, cfg
 
@@ -28,17 +32,16 @@ SERIES_KEYS = ("trajectory", "rmse_per_step", "prediction")
 
 
 def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None, items=None,
-                 keep_predictions: bool = False) -> dict:
+                 keep_predictions: bool = False, device: str | None = "auto", precision: str | None = None) -> dict:
     """Rollout metrics of ``run``'s checkpoint on ``split`` (or on explicit ``items``): per trajectory,
     mean ± std of every scalar, and the mean RMSE per step (``rmse_per_step`` [T-1], root of the
     mean squared error over trajectories). With ``keep_predictions`` each per-trajectory record keeps
     its rollout [T, N, d] (for pictures, without rolling out again)."""
-    sim, cfg = load_run(Path(run), which)
-    ds = TrajectoryDataset(data, split, ratios_of(cfg["model"]), cfg["data"]["contact_radius"], items=items,
-                           allow_discontinuous=True)
+    sim, cfg = load_run(Path(run), which, device, precision)
+    ds = dataset_for(cfg, data, split, items=items, allow_discontinuous=True)
     per = []
     for k in range(len(ds.items) if limit is None else min(limit, len(ds.items))):
-        r = evaluate_trajectory(sim, ds.trajectory(k), ds.topology(k), cfg["data"]["contact_radius"], num_steps,
+        r = evaluate_trajectory(sim, ds.trajectory(k), ds.topology(k), ds.radius(k), num_steps,
                                 keep_prediction=keep_predictions)
         r["trajectory"] = list(ds.items[k])
         per.append(r)

@@ -64,8 +64,8 @@ def experiment_splits(spec: dict, seed: int) -> dict:
     return reshuffled_splits(TrajectoryStore(spec["data"]), seed if spec.get("reshuffle", True) else 0)
 
 
-def execute(spec: dict, run: dict) -> dict:
-    """Train and score one run; returns its result record."""
+def execute(spec: dict, run: dict, device: str | None = None, precision: str | None = None) -> dict:
+    """Train and score one run (on ``device``, in ``precision``); returns its result record."""
     import torch
 
     from ..config import load_config
@@ -82,12 +82,13 @@ def execute(spec: dict, run: dict) -> dict:
     run_dir = Path(spec["runs_dir"]) / run["id"]
     t0 = time.perf_counter()
     summary = train(cfg, spec["data"], run_dir, steps=spec["steps"], seed=run["seed"], fraction=run["fraction"],
-                    resume=True, prepare=prepare, progress=False, splits=splits)
+                    resume=True, prepare=prepare, progress=False, splits=splits, device=device, precision=precision)
     scores = {}
     for split in spec.get("evaluate", ["test"]):
         items = splits[split] if split != "train" else summary["train_items"]
-        res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")])
-        scores[split] = res["summary"]
+        res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
+                           device=device or "auto")
+        scores[split] = {**res["summary"], "rmse_per_step": res["rmse_per_step"]}
     return {**run, "experiment": spec["name"], "config": cfg, "steps": spec["steps"],
             "train_trajectories": summary["train_trajectories"], "wall_time_s": time.perf_counter() - t0,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
@@ -95,11 +96,11 @@ def execute(spec: dict, run: dict) -> dict:
 
 
 def _job(args):
-    spec, run = args
+    spec, run, device, precision = args
     path = Path(spec["out"]) / "runs" / f"{run['id']}.json"
     if path.exists():  # finished meanwhile by another process working on the same grid
         return run["id"]
-    result = execute(spec, run)
+    result = execute(spec, run, device, precision)
     _write_json(path, result)
     return run["id"]
 
@@ -117,7 +118,8 @@ def ensure_data(spec: dict, workers: int) -> None:
         raise RuntimeError(f"{spec['data']}: {summary['failed']} trajectories could not be generated")
 
 
-def run_experiment(spec_path, jobs: int = 2, only: str | None = None) -> list[str]:
+def run_experiment(spec_path, jobs: int = 2, only: str | None = None, device: str | None = None,
+                   precision: str | None = None) -> list[str]:
     """Generate missing data, then run every unfinished run of the spec, ``jobs`` at a time."""
     spec = load_spec(spec_path)
     ensure_data(spec, jobs)
@@ -127,11 +129,11 @@ def run_experiment(spec_path, jobs: int = 2, only: str | None = None) -> list[st
     done = []
     if jobs <= 1:
         for r in pending:
-            done.append(_job((spec, r)))
+            done.append(_job((spec, r, device, precision)))
             log.info("finished %s", done[-1])
     else:
         with spawn_pool(jobs, maxtasksperchild=1) as pool:
-            for run_id in pool.imap_unordered(_job, [(spec, r) for r in pending]):
+            for run_id in pool.imap_unordered(_job, [(spec, r, device, precision) for r in pending]):
                 done.append(run_id)
                 log.info("finished %s (%d/%d)", run_id, len(done), len(pending))
     summarize(spec_path)

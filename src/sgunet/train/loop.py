@@ -14,6 +14,7 @@ import torch
 
 from ..data.dataset import StepBatchSampler, TrajectoryDataset
 from ..graph.batch import GraphBatch, collate
+from .device import resolve_device
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
 from .rollout import advance, evaluate_trajectory
 from .simulator import LearnedSimulator
@@ -25,24 +26,44 @@ def ratios_of(model_cfg: dict) -> list:
     return list(model_cfg.get("ratios", [])) if model_cfg["type"] == "sgunet" else []
 
 
-def validate(simulator, dataset: TrajectoryDataset, contact_radius, num_traj: int, num_steps=None) -> float:
+def dataset_for(cfg: dict, data_dir, split: str, **kwargs) -> TrajectoryDataset:
+    """The data set of ``split`` as the config's model and data section need it (pooling ratios,
+    contact radius, continuity rule); ``kwargs`` go to :class:`TrajectoryDataset`."""
+    dc = cfg["data"]
+    kwargs.setdefault("allow_discontinuous", bool(dc.get("allow_discontinuous", False)))
+    return TrajectoryDataset(data_dir, split, ratios_of(cfg["model"]), dc["contact_radius"],
+                             contact_radius_h=dc.get("contact_radius_h"), **kwargs)
+
+
+def validate(simulator, dataset: TrajectoryDataset, num_traj: int, num_steps=None) -> float:
     """Mean rollout RMSE (all steps) over the first ``num_traj`` trajectories of ``dataset``."""
     scores = []
     for k in range(min(num_traj, len(dataset.items))):
-        scores.append(evaluate_trajectory(simulator, dataset.trajectory(k), dataset.topology(k), contact_radius,
+        scores.append(evaluate_trajectory(simulator, dataset.trajectory(k), dataset.topology(k), dataset.radius(k),
                                           num_steps)["rmse_all"])
     return float(np.mean(scores))
 
 
-def _distributed():
+def _distributed(device: torch.device):
+    """(rank, world size) under ``torchrun``; nccl for GPUs, gloo for CPUs."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world <= 1:
         return 0, 1
     import torch.distributed as dist
 
     if not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     return dist.get_rank(), world
+
+
+def _run_device(spec: str | None) -> torch.device:
+    """The device of this process: under ``torchrun`` on GPUs, the local rank's GPU."""
+    device = resolve_device(spec)
+    if device.type == "cuda" and int(os.environ.get("WORLD_SIZE", "1")) > 1:
+        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+    if device.type == "cuda":
+        torch.cuda.set_device(device)
+    return device
 
 
 def _lr_lambda(cfg_train: dict, total_steps: int):
@@ -83,41 +104,48 @@ def pushforward_batch(simulator, dataset: TrajectoryDataset, items: list, unroll
                       [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
                       [states[n] for n in active],
                       [dataset.trajectory(k)["world_pos"][starts[n] + j + 1].astype(np.float64)
-                       for k, n in zip(ks, active)], dataset.contact_radius)
+                       for k, n in zip(ks, active)], [dataset.radius(k) for k in ks])
         for n, x in zip(active, new):
             states[n] = x
     return collate([dataset.sample_at(k, x, t) for (k, t), x in zip(located, states)])
 
 
 def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | None = None, fraction: int = 1,
-          resume: bool = False, prepare=None, progress: bool = True, splits: dict | None = None) -> dict:
+          resume: bool = False, prepare=None, progress: bool = True, splits: dict | None = None,
+          device: str | None = None, precision: str | None = None) -> dict:
     """Train ``cfg`` on ``data_dir``; writes ``last.pt``, ``best.pt``, ``log.csv`` and ``summary.json``.
 
     ``prepare(simulator) -> (regularizer | None, report | None)`` initialises the model before
     training (fine-tuning: transfer mapping and the L2-SP penalty). ``splits`` = {"train": items,
     "valid": items} replaces the stored splits (see ``data.dataset.reshuffled_splits``).
+    ``device`` (auto|cpu|cuda[:k]) and ``precision`` (fp32|bf16) override ``train.device`` /
+    ``train.precision`` of the config.
     """
     splits = splits or {}
     tc = cfg["train"]
     steps = int(steps if steps is not None else tc["steps"])
     seed = int(seed if seed is not None else tc.get("seed", 0))
-    cfg = {**cfg, "train": {**tc, "steps": steps, "seed": seed, "fraction": fraction}}
+    precision = precision or tc.get("precision", "fp32")
+    cfg = {**cfg, "train": {**tc, "steps": steps, "seed": seed, "fraction": fraction, "precision": precision}}
+    tc = cfg["train"]
     out = Path(out_dir)
-    rank, world = _distributed()
+    run_device = _run_device(device or tc.get("device", "auto"))
+    rank, world = _distributed(run_device)
     if rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)
-    simulator = LearnedSimulator(cfg["model"], tc.get("loss_on_elements", True))
+    simulator = LearnedSimulator(cfg["model"], tc.get("loss_on_elements", True), precision)
     regularizer, report = prepare(simulator) if prepare is not None else (None, None)
+    simulator.to(run_device)
+    if regularizer is not None:
+        regularizer.to(run_device)
     optimizer = torch.optim.Adam(simulator.parameters(), lr=tc["lr"])
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _lr_lambda(tc, steps))
     dc = cfg["data"]
     ratios = ratios_of(cfg["model"])
-    allow = bool(dc.get("allow_discontinuous", False))
-    train_set = TrajectoryDataset(data_dir, "train", ratios, dc["contact_radius"], dc.get("noise_std", 0.0),
-                                  fraction=fraction, seed=seed, items=splits.get("train"), allow_discontinuous=allow)
-    valid_set = TrajectoryDataset(data_dir, "valid", ratios, dc["contact_radius"], items=splits.get("valid"),
-                                  allow_discontinuous=allow)
+    train_set = dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0), fraction=fraction, seed=seed,
+                            items=splits.get("train"))
+    valid_set = dataset_for(cfg, data_dir, "valid", items=splits.get("valid"))
     start, best, history = 0, float("inf"), []
     last_path = out / "last.pt"
     if resume and last_path.exists():
@@ -134,7 +162,8 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
         log.info("resumed %s at step %d", out, start)
     model = simulator
     if world > 1:
-        model = torch.nn.parallel.DistributedDataParallel(simulator)
+        model = torch.nn.parallel.DistributedDataParallel(
+            simulator, device_ids=[run_device.index] if run_device.type == "cuda" else None)
 
     def checkpoint(path, step):
         state = {"config": cfg, "model": simulator.state_dict(), "optimizer": optimizer.state_dict(),
@@ -159,6 +188,8 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
             batch = pushforward_batch(simulator, train_set, items, unroll)
         else:
             batch = collate([train_set[item] for item in items])
+        if run_device.type == "cuda":
+            batch = batch.pin_memory().to(run_device, non_blocking=True)
         simulator.train()
         loss = model(batch, accumulate=True)
         total = loss + (regularizer(simulator.model) if regularizer is not None else 0.0)
@@ -181,11 +212,15 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
                 if new:
                     w.writerow(["step", "loss", "lr", "steps_per_s", "valid_rmse"])
                 w.writerow([step, np.mean(losses), scheduler.get_last_lr()[0], rate, ""])
+            if not progress:  # no bar: a readable line per log interval (demo workers, experiment grids)
+                log.info("%s step %d/%d loss %.4g, %.2f steps/s, about %.0f s left", out.name, step, steps,
+                         np.mean(losses), rate, (steps - step) / max(rate, 1e-9))
             losses, t_last = [], time.perf_counter()
         if step % tc.get("valid_every", 1000) == 0 or step == steps:
-            rmse = validate(simulator, valid_set, dc["contact_radius"], tc.get("valid_trajectories", 10),
+            rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10),
                             tc.get("valid_steps"))
             history.append({"step": step, "valid_rmse": rmse, "wall_s": time.perf_counter() - t_start})
+            log.info("%s step %d: validation rollout RMSE %.4g", out.name, step, rmse)
             with open(log_path, "a", newline="") as f:
                 csv.writer(f).writerow([step, "", "", "", rmse])
             if rmse < best:

@@ -13,19 +13,24 @@ from .metrics import baseline_rmse, rollout_rmse, step_errors
 
 @torch.no_grad()
 def advance(simulator, topos: list[MeshTopology], mesh_positions: list[np.ndarray], states: list[np.ndarray],
-            next_worlds: list[np.ndarray], contact_radius: float, predict_delta=None) -> list[np.ndarray]:
+            next_worlds: list[np.ndarray], contact_radius, predict_delta=None) -> list[np.ndarray]:
     """One learned step of several graphs at once (one batch).
 
     Args:
         topos, mesh_positions [N_g, d]: the graphs; states [N_g, d]: positions x^t;
         next_worlds [N_g, d]: the data's x^{t+1}, read only at kinematic nodes (prescribed motion).
+        contact_radius: one radius for all graphs or one per graph.
         predict_delta: ``f(batch) -> Delta x [sum N_g, d]`` instead of the simulator (tests).
     Returns:
         x^{t+1} per graph [N_g, d], with kinematic nodes set from ``next_worlds``.
     """
-    batch = collate([build_sample(tp, mp, x, xn, contact_radius)
-                     for tp, mp, x, xn in zip(topos, mesh_positions, states, next_worlds)])
-    delta = predict_delta(batch) if predict_delta is not None else simulator.predict_delta(batch)
+    radii = contact_radius if np.ndim(contact_radius) else [contact_radius] * len(topos)
+    batch = collate([build_sample(tp, mp, x, xn, r)
+                     for tp, mp, x, xn, r in zip(topos, mesh_positions, states, next_worlds, radii)])
+    if predict_delta is not None:
+        delta = predict_delta(batch)
+    else:
+        delta = simulator.predict_delta(batch.to(simulator.device))
     out = []
     for tp, x, xn, d in zip(topos, states, next_worlds, torch.split(delta, [t.num_mesh for t in topos])):
         y = x + d.detach().cpu().numpy().astype(np.float64)

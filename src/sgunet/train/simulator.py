@@ -7,14 +7,28 @@ from torch import nn
 from ..data.normalization import GraphNormalizers
 from ..models import build_model
 from ..models.heterogeneous import feature_sizes
+from .device import autocast, check_precision
 
 
 class LearnedSimulator(nn.Module):
-    def __init__(self, model_cfg: dict, loss_on_elements: bool = True):
+    """``model_cfg`` -> model + normalisers. ``precision`` ``bf16`` runs the model under bf16
+    autocast; normalisers, targets, loss (and the optimiser state) stay fp32."""
+
+    def __init__(self, model_cfg: dict, loss_on_elements: bool = True, precision: str = "fp32"):
         super().__init__()
         self.model = build_model(model_cfg)
         self.normalizers = GraphNormalizers(feature_sizes(model_cfg["dim"]))
         self.loss_on_elements = loss_on_elements
+        self.precision = check_precision(precision)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    def _model(self, batch, inputs):
+        with autocast(self.device, self.precision):
+            pred_mesh, pred_elem = self.model(batch, inputs)
+        return pred_mesh.float(), pred_elem.float()
 
     def forward(self, batch, accumulate: bool = False) -> torch.Tensor:
         """Training loss: MSE of normalised Delta x over non-kinematic V^M (and V^E)."""
@@ -22,7 +36,7 @@ class LearnedSimulator(nn.Module):
         if accumulate:
             self.normalizers.target_mesh.accumulate(batch.target_mesh[batch.mask_mesh])
             self.normalizers.target_elem.accumulate(batch.target_elem[batch.mask_elem])
-        pred_mesh, pred_elem = self.model(batch, inputs)
+        pred_mesh, pred_elem = self._model(batch, inputs)
         err_mesh = (pred_mesh - self.normalizers.target_mesh(batch.target_mesh)) ** 2
         total = err_mesh[batch.mask_mesh].sum()
         count = batch.mask_mesh.sum()
@@ -34,6 +48,6 @@ class LearnedSimulator(nn.Module):
 
     @torch.no_grad()
     def predict_delta(self, batch) -> torch.Tensor:
-        """Delta x of mesh nodes in data units [N, d]."""
-        pred_mesh, _ = self.model(batch, self.normalizers.inputs(batch))
+        """Delta x of mesh nodes in data units [N, d] (on the simulator's device)."""
+        pred_mesh, _ = self._model(batch, self.normalizers.inputs(batch))
         return self.normalizers.target_mesh.inverse(pred_mesh)

@@ -18,7 +18,7 @@ class L2SP(nn.Module):
 
     def forward(self, model: nn.Module) -> torch.Tensor:
         params = dict(model.named_parameters())
-        total = torch.zeros((), dtype=torch.float32)
+        total = next(model.parameters()).new_zeros(())
         for i, n in enumerate(self.names):
             total = total + ((params[n] - getattr(self, f"ref_{i}")) ** 2).sum()
         return self.strength * total

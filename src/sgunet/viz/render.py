@@ -79,15 +79,17 @@ def animate(rows: dict, cells, mesh_pos, out, fps: int = 10, stride: int = 1):
     return Path(out)
 
 
-def validation_curves(runs: dict, out, title="validation rollout RMSE"):
-    """``runs``: {label: [(step, rmse), ...]}; one line per run, log-scale RMSE."""
+def validation_curves(runs: dict, out, title="validation rollout RMSE", xlabel="training step",
+                      ylabel="rollout RMSE"):
+    """``runs``: {label: [(x, rmse), ...]}; one line per run, log-scale RMSE (also used for the
+    error against rollout step and against wall-clock time)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for label, points in runs.items():
         if points:
             s, r = zip(*points)
             ax.plot(s, r, marker="o", ms=3, label=label)
-    ax.set_xlabel("training step")
-    ax.set_ylabel("rollout RMSE")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_yscale("log")
     ax.set_title(title)
     ax.grid(alpha=0.3)

@@ -1,0 +1,89 @@
+"""Learned rollout s/step against our FEA s/step on the same 3D deforming-plate trajectories at
+~1.4k, 4k, 12k and 20k vertices, for SguNet and MGN (untrained weights: speed only), the first
+version's path and the fast path measured in the same run:
+
+- ``first_version``: fp32, contact radius an absolute length (the config's 0.05);
+- ``fast``: bf16 autocast, contact radius in mean edge lengths (``contact_radius_h``, chosen so
+  that the 1.4k mesh gets the same radius), so contact edges grow linearly with the mesh.
+
+The FEA solves the first 10 steps of the 100-step actuator path (``path_fraction`` 0.1). Prints JSON.
+
+Usage: python benchmarks/rollout_vs_fea.py [--sizes 1400 4000 12000 20000] [--device cpu|cuda]"""
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from sgunet.config import load_config
+from sgunet.fem.scenarios import deforming_plate
+from sgunet.graph.batch import collate
+from sgunet.graph.hetero import build_sample, build_topology
+from sgunet.mesh import mean_edge_length
+from sgunet.train.device import resolve_device
+from sgunet.train.loop import ratios_of
+from sgunet.train.rollout import rollout
+from sgunet.train.simulator import LearnedSimulator
+
+MODELS = ("sgunet_deforming_plate", "mgn_deforming_plate")
+
+
+def timed_rollout(sim, traj, topo, radius, steps, device):
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    t0 = time.perf_counter()
+    rollout(sim, traj, topo, radius, steps)
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    return (time.perf_counter() - t0) / steps
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--sizes", type=int, nargs="+", default=[1400, 4000, 12000, 20000])
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--fea-steps", type=int, default=10)
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    device = resolve_device(args.device)
+    out = {"benchmark": "rollout_vs_fea", "threads": 1, "device": str(device), "rows": []}
+    if device.type == "cuda":
+        out["card"] = torch.cuda.get_device_name(device)
+    radius_h = None
+    for n in args.sizes:
+        traj = deforming_plate(0, steps=args.fea_steps, target_vertices=n, path_fraction=args.fea_steps / 100)
+        h = mean_edge_length(traj["mesh_pos"][traj["node_type"] != 1], traj["cells"][traj["body"] == 0])
+        row = {"target_vertices": n, "vertices": int(len(traj["mesh_pos"])), "cells": int(len(traj["cells"])),
+               "fea_s_per_step": traj["attrs"]["wall_time"] / args.fea_steps, "models": {}}
+        for name in MODELS:
+            cfg = load_config(name)
+            absolute = cfg["data"]["contact_radius"]
+            radius_h = radius_h or absolute / h
+            topo = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj["body"], traj["lame"],
+                                  ratios_of(cfg["model"]))
+            torch.manual_seed(0)
+            sim = LearnedSimulator(cfg["model"])
+            x = traj["world_pos"].astype(np.float64)
+            sim(collate([build_sample(topo, x[0], x[1], x[2], absolute)]), accumulate=True)  # sane normalisers
+            sim.to(device).eval()
+            r = {}
+            for path, precision, radius in (("first_version", "fp32", absolute), ("fast", "bf16", radius_h * h)):
+                sim.precision = precision
+                timed_rollout(sim, traj, topo, radius, 1, device)  # warm-up
+                steps = 2 if n >= 10000 else 4
+                contact = build_sample(topo, x[0], x[steps], x[steps + 1], radius)["edges"]["contact"].shape[1]
+                r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device),
+                           "contact_radius": radius, "contact_edges": int(contact)}
+                r[path]["speedup_vs_fea"] = row["fea_s_per_step"] / r[path]["s_per_step"]
+                r[path]["us_per_vertex"] = 1e6 * r[path]["s_per_step"] / row["vertices"]
+            r["fast_over_first_version"] = r["first_version"]["s_per_step"] / r["fast"]["s_per_step"]
+            row["models"][name] = r
+        out["rows"].append(row)
+        print(json.dumps(row), flush=True)
+    out["contact_radius_h"] = radius_h
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,89 @@
+"""Device and precision paths: everything that can run on a CPU runs here; CUDA tests skip cleanly."""
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from sgunet.config import load_config
+from sgunet.data.dataset import TrajectoryDataset
+from sgunet.graph.batch import collate
+from sgunet.train.device import resolve_device
+from sgunet.train.evaluate import evaluate_run, load_run
+from sgunet.train.loop import train
+
+FAST = ["model.latent=16", "train.batch_size=4", "train.valid_every=20", "train.valid_trajectories=1",
+        "train.log_every=5", "train.checkpoint_every=20", "train.lr=1e-3", "train.lr_final=1e-4"]
+cuda = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+
+
+def test_resolve_device():
+    assert resolve_device("cpu") == torch.device("cpu")
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ValueError, match="not a device"):
+        resolve_device("gpu7")
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has CUDA")
+def test_cuda_without_cuda_is_a_one_line_error(plate_data, tmp_path):
+    with pytest.raises(ValueError, match="CUDA is not available on this machine"):
+        resolve_device("cuda:0")
+    r = subprocess.run([sys.executable, "-m", "sgunet", "train", "sgunet_deformable_plate", "--data", str(plate_data),
+                        "--out", str(tmp_path / "r"), "--steps", "2", "--device", "cuda"], capture_output=True, text=True)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln]
+    assert len(lines) == 1 and "--device cuda: CUDA is not available" in lines[0] and "Traceback" not in r.stderr
+
+
+def _fixed_loss(sim, data, c):
+    ds = TrajectoryDataset(data, "valid", c["model"]["ratios"], c["data"]["contact_radius"])
+    batch = collate([ds[i] for i in range(0, len(ds), 3)])
+    sim.precision = "fp32"
+    with torch.no_grad():
+        return float(sim(batch.to(sim.device)))
+
+
+def test_bf16_training_loss_within_a_few_percent_of_fp32(plate_data, tmp_path):
+    c = load_config("sgunet_deformable_plate", FAST)
+    losses = {}
+    for precision in ("fp32", "bf16"):
+        train(c, plate_data, tmp_path / precision, steps=40, seed=1, progress=False, device="cpu", precision=precision)
+        sim, cfg = load_run(tmp_path / precision, "last", device="cpu")
+        assert cfg["train"]["precision"] == precision and sim.precision == precision
+        losses[precision] = _fixed_loss(sim, plate_data, c)
+    assert abs(losses["bf16"] - losses["fp32"]) <= 0.05 * losses["fp32"], losses
+
+
+def test_checkpoint_loads_on_the_cpu_with_weights_only(plate_data, tmp_path):
+    c = load_config("sgunet_deformable_plate", FAST)
+    train(c, plate_data, tmp_path / "r", steps=2, progress=False, device="cpu")
+    state = torch.load(tmp_path / "r" / "last.pt", map_location="cpu", weights_only=True)
+    assert "model" in state
+    sim, _ = load_run(tmp_path / "r", "last", device="cpu")
+    assert all(p.device.type == "cpu" for p in sim.parameters())
+    assert all(b.device.type == "cpu" for b in sim.buffers())
+
+
+@cuda
+def test_cuda_training_and_rollout_match_the_cpu(plate_data, tmp_path):
+    c = load_config("sgunet_deformable_plate", FAST)
+    train(c, plate_data, tmp_path / "g", steps=10, seed=2, progress=False, device="cuda")
+    cpu = evaluate_run(tmp_path / "g", plate_data, "test", "last", device="cpu")
+    gpu = evaluate_run(tmp_path / "g", plate_data, "test", "last", device="cuda")
+    a, b = cpu["summary"]["rmse_all"]["mean"], gpu["summary"]["rmse_all"]["mean"]
+    assert abs(a - b) <= 1e-3 * a + 1e-7
+    sim, _ = load_run(tmp_path / "g", "last", device="cuda")
+    assert all(p.is_cuda for p in sim.parameters())
+
+
+@cuda
+def test_cuda_bf16_forward_close_to_fp32(plate_data, tmp_path):
+    c = load_config("sgunet_deformable_plate", FAST)
+    train(c, plate_data, tmp_path / "g", steps=10, seed=2, progress=False, device="cuda")
+    sim, _ = load_run(tmp_path / "g", "last", device="cuda")
+    fp32 = _fixed_loss(sim, plate_data, c)
+    sim.precision = "bf16"
+    ds = TrajectoryDataset(plate_data, "valid", c["model"]["ratios"], c["data"]["contact_radius"])
+    with torch.no_grad():
+        bf16 = float(sim(collate([ds[i] for i in range(0, len(ds), 3)]).to(sim.device)))
+    assert abs(bf16 - fp32) <= 0.05 * fp32
