@@ -19,3 +19,34 @@ def small_cfg(kind="sgunet", dim=2, **over):
     cfg.update({"gunet_steps": 1, "ratios": [2]} if kind == "sgunet" else {"processor_steps": 2})
     cfg.update(over)
     return cfg
+
+
+# ------------------------------------------------------------------ writers of DeepMind-format files
+def write_tfrecord(path, records) -> None:
+    """TFRecord framing with masked CRC32C, as TensorFlow writes it."""
+    import struct
+
+    from sgunet.data.formats import masked_crc32c
+
+    with open(path, "wb") as f:
+        for r in records:
+            header = struct.pack("<Q", len(r))
+            f.write(header + struct.pack("<I", masked_crc32c(header)) + r + struct.pack("<I", masked_crc32c(r)))
+
+
+def _len_delim(num: int, payload: bytes) -> bytes:
+    n, out = len(payload), bytearray([(num << 3) | 2])
+    while True:
+        b = n & 0x7F
+        n >>= 7
+        out.append(b | (0x80 if n else 0))
+        if not n:
+            break
+    return bytes(out) + payload
+
+
+def encode_example(features: dict[str, bytes]) -> bytes:
+    """A ``tf.train.Example`` of bytes features."""
+    entries = b"".join(_len_delim(1, _len_delim(1, k.encode()) + _len_delim(2, _len_delim(1, _len_delim(1, v))))
+                       for k, v in features.items())
+    return _len_delim(1, entries)

@@ -106,3 +106,21 @@ def test_pushforward_inputs_are_the_models_own_step(plate_data):
     # t = 0 has no earlier state: the sample is the plain one
     n1 = ds.topology(1).num_mesh
     assert torch.equal(pushed.x_mesh[n0 + n1:], plain.x_mesh[n0 + n1:])
+
+
+@pytest.mark.slow
+def test_overfits_two_trajectories(tmp_path):
+    """Trained on two trajectories, the model rolls one of them out far below the rest predictor."""
+    from sgunet.config import load_config
+    from sgunet.train.evaluate import evaluate_run
+    from sgunet.train.loop import train
+
+    data = tmp_path / "d"
+    generate_mod.generate("deformable_plate", data, {"train": 2, "valid": 1}, seed=5, steps=20, progress=False)
+    cfg = load_config("sgunet_deformable_plate", [
+        "model.latent=32", "train.batch_size=4", "train.lr=1e-3", "train.lr_final=1e-5", "train.lr_warmup=50",
+        "train.lr_schedule=cosine", "train.valid_every=100", "train.valid_trajectories=1", "train.log_every=50",
+        "train.checkpoint_every=1000", "data.noise_std=0.0003"])
+    train(cfg, data, tmp_path / "r", steps=600, seed=0, progress=False, device="cpu")
+    res = evaluate_run(tmp_path / "r", data, "train", "last", limit=1, device="cpu")
+    assert res["summary"]["rmse_vs_rest"]["mean"] <= 0.2, res["summary"]["rmse_vs_rest"]

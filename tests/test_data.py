@@ -10,6 +10,8 @@ from sgunet.data.export import export_trajectory
 from sgunet.data.generate import generate
 from sgunet.data.storage import DataError, TrajectoryStore
 
+from helpers import encode_example, write_tfrecord
+
 
 def test_generated_fields_and_meta(plate_data):
     store = TrajectoryStore(plate_data)
@@ -102,8 +104,8 @@ def _deepmind_files(root, trajs):
         "world_pos": {"type": "dynamic", "shape": [3, -1, 3], "dtype": "float32"},
         "stress": {"type": "dynamic", "shape": [3, -1, 1], "dtype": "float32"}}}
     (root / "meta.json").write_text(json.dumps(meta))
-    records = [formats.encode_example({k: np.ascontiguousarray(v).tobytes() for k, v in t.items()}) for t in trajs]
-    formats.write_tfrecord(root / "train.tfrecord", records)
+    records = [encode_example({k: np.ascontiguousarray(v).tobytes() for k, v in t.items()}) for t in trajs]
+    write_tfrecord(root / "train.tfrecord", records)
 
 
 def test_deepmind_tfrecord_roundtrip_and_crc(tmp_path):

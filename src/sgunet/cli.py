@@ -87,7 +87,7 @@ def cmd_export(args):
 def cmd_convert(args):
     from .data.formats import convert
 
-    print(json.dumps(convert(args.source, args.out, args.format), indent=2))
+    print(json.dumps(convert(args.source, args.out, args.format, overwrite=args.overwrite), indent=2))
 
 
 # ------------------------------------------------------------------ training
@@ -237,6 +237,7 @@ def build_parser():
     s.add_argument("source")
     s.add_argument("--format", choices=["deepmind", "ggns"], required=True)
     s.add_argument("--out", required=True)
+    s.add_argument("--overwrite", action="store_true", help="replace a non-empty --out (only once all converted)")
     s.set_defaults(fn=cmd_convert)
 
     for name, fn in (("train", cmd_train), ("finetune", cmd_finetune)):

@@ -44,6 +44,10 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             radius in mean rest edge lengths of each mesh instead (contact edges then grow linearly
             with mesh size); noise_std: std of the Gaussian noise added to the
             positions of normal nodes (0 for evaluation).
+        time_noise: K > 0 puts the normal nodes of a training input at the stored state of a random
+            nearby step t' in [t - K, t + K] (kinematic nodes stay at t) before the Gaussian noise: an
+            equilibrium state that lags behind or runs ahead of the obstacle, the kind of smooth, large
+            error a rollout accumulates; the target x^{t+1} - input teaches the model to catch up.
         fraction: keep 1/fraction of the trajectories (seeded).
         items: explicit ``[(split, position), ...]`` instead of all of ``split`` (reshuffled splits).
         allow_discontinuous: accept trajectories that jump between equilibrium branches (see
@@ -52,7 +56,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
-                 contact_radius_h: float | None = None):
+                 contact_radius_h: float | None = None, time_noise: int = 0):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -62,6 +66,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.items = [(str(items[i][0]), int(items[i][1])) for i in keep]
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
         self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
+        self.time_noise = int(time_noise)
         self._radius = {}
         self._traj, self._topo = {}, {}
         entries = {sp: self.store.split_entries(sp) for sp in {sp for sp, _ in self.items}}
@@ -99,13 +104,20 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         return k, int(index - self.offsets[k])
 
     def noisy_state(self, k: int, t: int, noise_seed: int) -> np.ndarray:
-        """x^t of trajectory k [N, d] with training noise on the normal nodes."""
-        x_t = self.trajectory(k)["world_pos"][t].astype(np.float64)
+        """x^t of trajectory k [N, d] with training noise on the normal nodes (time noise, then
+        Gaussian noise; see the class arguments)."""
+        world = self.trajectory(k)["world_pos"]
+        x_t = world[t].astype(np.float64)
+        if self.noise_std <= 0 and self.time_noise <= 0:
+            return x_t
+        rng = np.random.default_rng(noise_seed)
+        normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
+        if self.time_noise > 0:
+            other = int(np.clip(t + rng.integers(-self.time_noise, self.time_noise + 1), 0, len(world) - 1))
+            x_t[normal] = world[other][normal]
         if self.noise_std > 0:
-            normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
-            noise = np.random.default_rng(noise_seed).normal(0.0, self.noise_std, x_t.shape)
-            x_t = x_t + noise * normal[:, None]  # the target x^{t+1} - x_t then corrects the noise
-        return x_t
+            x_t = x_t + rng.normal(0.0, self.noise_std, x_t.shape) * normal[:, None]
+        return x_t  # the target x^{t+1} - x_t then corrects the noise
 
     def sample_at(self, k: int, x_t: np.ndarray, t: int) -> dict:
         """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t."""

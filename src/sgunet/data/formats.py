@@ -1,4 +1,4 @@
-"""Readers (and test writers) for the public formats, and conversion to the sgunet HDF5 store.
+"""Readers for the public formats, and conversion to the sgunet HDF5 store.
 
 * DeepMind MeshGraphNets: ``meta.json`` + ``{train,valid,test}.tfrecord``; every record is a
   ``tf.train.Example`` whose features are raw bytes reshaped per ``meta.json`` (e.g. deforming
@@ -11,12 +11,14 @@
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import struct
 from pathlib import Path
 
 import numpy as np
 
+from ..mesh import orient_cells
 from .storage import DataError, TrajectoryStore
 
 # ------------------------------------------------------------------ CRC32C (Castagnoli)
@@ -48,35 +50,31 @@ def masked_crc32c(data: bytes) -> int:
 
 
 # ------------------------------------------------------------------ TFRecord framing
-def read_tfrecord(path) -> list[bytes]:
-    """All records of a TFRecord file; raises :class:`DataError` on truncation or a bad CRC."""
+def iter_tfrecord(path):
+    """Records of a TFRecord file one at a time (memory: one record); raises :class:`DataError`
+    on truncation or a bad CRC, naming the file, the record and the byte offset."""
     path = Path(path)
-    data = path.read_bytes()
-    records, pos = [], 0
-    while pos < len(data):
-        if pos + 12 > len(data):
-            raise DataError(f"{path}: truncated record header at byte {pos}")
-        (length,) = struct.unpack_from("<Q", data, pos)
-        (len_crc,) = struct.unpack_from("<I", data, pos + 8)
-        if masked_crc32c(data[pos:pos + 8]) != len_crc:
-            raise DataError(f"{path}: bad length CRC of record {len(records)} at byte {pos}")
-        start, end = pos + 12, pos + 12 + length
-        if end + 4 > len(data):
-            raise DataError(f"{path}: record {len(records)} truncated (needs {length} bytes)")
-        payload = data[start:end]
-        (data_crc,) = struct.unpack_from("<I", data, end)
-        if masked_crc32c(payload) != data_crc:
-            raise DataError(f"{path}: bad data CRC of record {len(records)} at byte {pos}")
-        records.append(payload)
-        pos = end + 4
-    return records
-
-
-def write_tfrecord(path, records) -> None:
-    with open(path, "wb") as f:
-        for r in records:
-            header = struct.pack("<Q", len(r))
-            f.write(header + struct.pack("<I", masked_crc32c(header)) + r + struct.pack("<I", masked_crc32c(r)))
+    if not path.is_file():
+        raise DataError(f"{path}: no such TFRecord file")
+    with open(path, "rb") as f:
+        k, pos = 0, 0
+        while True:
+            header = f.read(12)
+            if not header:
+                return
+            if len(header) < 12:
+                raise DataError(f"{path}: record {k}: truncated header at byte {pos}")
+            (length,) = struct.unpack_from("<Q", header, 0)
+            (len_crc,) = struct.unpack_from("<I", header, 8)
+            if masked_crc32c(header[:8]) != len_crc:
+                raise DataError(f"{path}: record {k}: bad length CRC at byte {pos}")
+            payload, tail = f.read(length), f.read(4)
+            if len(payload) < length or len(tail) < 4:
+                raise DataError(f"{path}: record {k}: truncated (needs {length} bytes at byte {pos})")
+            if masked_crc32c(payload) != struct.unpack("<I", tail)[0]:
+                raise DataError(f"{path}: record {k}: bad data CRC at byte {pos}")
+            yield payload
+            k, pos = k + 1, pos + 16 + length
 
 
 # ------------------------------------------------------------------ minimal protobuf (tf.train.Example)
@@ -132,50 +130,70 @@ def parse_example(buf: bytes) -> dict[str, bytes]:
     return out
 
 
-def _len_delim(num: int, payload: bytes) -> bytes:
-    n, out = len(payload), bytearray([(num << 3) | 2])
-    while True:
-        b = n & 0x7F
-        n >>= 7
-        out.append(b | (0x80 if n else 0))
-        if not n:
-            break
-    return bytes(out) + payload
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DataError(f"{path}: not valid JSON ({exc})") from exc
 
 
-def encode_example(features: dict[str, bytes]) -> bytes:
-    entries = b"".join(_len_delim(1, _len_delim(1, k.encode()) + _len_delim(2, _len_delim(1, _len_delim(1, v))))
-                       for k, v in features.items())
-    return _len_delim(1, entries)
+def deepmind_features(root) -> dict:
+    """The ``features`` of a DeepMind ``meta.json``, checked: every feature needs ``shape`` and ``dtype``."""
+    meta_path = Path(root) / "meta.json"
+    if not meta_path.is_file():
+        raise DataError(f"{root}: no meta.json (the DeepMind format needs meta.json + <split>.tfrecord)")
+    meta = _read_json(meta_path)
+    features = meta.get("features") if isinstance(meta, dict) else None
+    if not isinstance(features, dict) or not features:
+        raise DataError(f"{meta_path}: field 'features' is missing or empty")
+    for name, spec in features.items():
+        for key in ("shape", "dtype"):
+            if not isinstance(spec, dict) or key not in spec:
+                raise DataError(f"{meta_path}: feature '{name}' lacks '{key}'")
+        try:
+            np.dtype(spec["dtype"])
+        except TypeError as exc:
+            raise DataError(f"{meta_path}: feature '{name}' has an unknown dtype '{spec['dtype']}'") from exc
+    for name in ("mesh_pos", "world_pos", "cells", "node_type"):
+        if name not in features:
+            raise DataError(f"{meta_path}: field 'features' lacks '{name}'")
+    return features
 
 
 def read_deepmind(root, split: str):
-    """Yield trajectories (dicts of arrays per ``meta.json``) of ``{root}/{split}.tfrecord``."""
+    """Yield trajectories (dicts of arrays per ``meta.json``) of ``{root}/{split}.tfrecord``, one
+    record at a time."""
     root = Path(root)
-    meta_path = root / "meta.json"
-    if not meta_path.exists():
-        raise DataError(f"{root}: no meta.json (DeepMind format needs meta.json + {split}.tfrecord)")
-    meta = json.loads(meta_path.read_text())
-    for k, record in enumerate(read_tfrecord(root / f"{split}.tfrecord")):
+    features = deepmind_features(root)
+    path = root / f"{split}.tfrecord"
+    for k, record in enumerate(iter_tfrecord(path)):
         raw = parse_example(record)
         traj = {}
-        for name, spec in meta["features"].items():
+        for name, spec in features.items():
             if name not in raw:
-                raise DataError(f"{root / f'{split}.tfrecord'} record {k}: missing feature '{name}'")
-            traj[name] = np.frombuffer(raw[name], dtype=spec["dtype"]).reshape(spec["shape"])
+                raise DataError(f"{path}: record {k}: missing feature '{name}'")
+            flat = np.frombuffer(raw[name], dtype=spec["dtype"])
+            try:
+                traj[name] = flat.reshape(spec["shape"])
+            except ValueError as exc:
+                raise DataError(f"{path}: record {k}: feature '{name}' has {flat.size} values, which do not fit "
+                                f"shape {spec['shape']} of meta.json") from exc
         yield traj
 
 
 def deepmind_to_trajectory(raw: dict) -> dict:
-    """DeepMind deforming-plate arrays -> sgunet fields (static fields lose their leading 1)."""
+    """DeepMind deforming-plate arrays -> sgunet fields (static fields lose their leading 1; cells
+    re-ordered to positive orientation)."""
     mesh_pos = raw["mesh_pos"][0]
     n = mesh_pos.shape[0]
+    cells = orient_cells(mesh_pos.astype(np.float64), raw["cells"][0])
     traj = {"mesh_pos": mesh_pos.astype(np.float32), "world_pos": raw["world_pos"].astype(np.float32),
-            "cells": raw["cells"][0].astype(np.int32), "node_type": raw["node_type"][0].reshape(n).astype(np.int32)}
+            "cells": cells.astype(np.int32), "node_type": raw["node_type"][0].reshape(n).astype(np.int32)}
     if "stress" in raw:
-        # DeepMind stores stress per node; sgunet keeps per-cell von Mises: average over the cell
-        node_stress = raw["stress"].reshape(len(traj["world_pos"]), n)
-        traj["stress"] = node_stress[:, traj["cells"]].mean(axis=2).astype(np.float32)
+        # DeepMind stores stress per node: kept as is, plus the per-cell mean of sgunet's field
+        node_stress = raw["stress"].reshape(len(traj["world_pos"]), n).astype(np.float32)
+        traj["stress_node"] = node_stress
+        traj["stress"] = node_stress[:, traj["cells"]].mean(axis=2)
     # bodies: cells whose vertices are all obstacle nodes form body 1 (the actuator)
     obstacle = (traj["node_type"] == 1)[traj["cells"]].all(axis=1)
     traj["body"] = obstacle.astype(np.int32)
@@ -184,21 +202,62 @@ def deepmind_to_trajectory(raw: dict) -> dict:
     return traj
 
 
-def read_ggns(path):
-    """Yield (split, trajectory dict) of a GGNS pickle."""
-    path = Path(path)
-    with open(path, "rb") as f:
-        try:
-            data = pickle.load(f)
-        except Exception as exc:  # noqa: BLE001
-            raise DataError(f"{path}: not a readable pickle ({exc})") from exc
-    splits = data if isinstance(data, dict) and not {"nodes_grid"} <= set(data) else {"train": data}
-    for split, trajs in splits.items():
-        for k, t in enumerate(trajs):
-            for key in ("nodes_grid", "triangles_grid", "nodes_collider", "triangles_collider"):
-                if key not in t:
-                    raise DataError(f"{path}: trajectory {split}[{k}] lacks field '{key}'")
-            yield split, t
+GGNS_SPLITS = {"train": "train", "eval": "valid", "valid": "valid", "test": "test"}
+
+
+def _ggns_pickles(source: Path) -> list[tuple[str, Path]]:
+    """(split or None, pickle) of a GGNS pickle, or of a folder of ``*_{train,eval,test}.pkl``."""
+    if source.is_file():
+        return [(None, source)]
+    if not source.is_dir():
+        raise DataError(f"{source}: no such file or folder")
+    found = []
+    for path in sorted(source.glob("*.pkl")):
+        suffix = path.stem.rsplit("_", 1)[-1]
+        if suffix in GGNS_SPLITS:
+            found.append((GGNS_SPLITS[suffix], path))
+    if not found:
+        raise DataError(f"{source}: no GGNS pickles (*_train.pkl, *_eval.pkl, *_test.pkl) in this folder")
+    return found
+
+
+def read_ggns(source):
+    """Yield (split, trajectory dict) of a GGNS pickle (a list -> split train, or a dict split ->
+    list) or of a folder of ``*_{train,eval,test}.pkl`` (eval -> valid)."""
+    for forced, path in _ggns_pickles(Path(source)):
+        with open(path, "rb") as f:
+            try:
+                data = pickle.load(f)
+            except Exception as exc:  # noqa: BLE001 - any unpickling failure means an unusable file
+                raise DataError(f"{path}: not a readable pickle ({exc})") from exc
+        if isinstance(data, dict) and "nodes_grid" not in data:
+            splits = {GGNS_SPLITS.get(k, k): v for k, v in data.items()}
+        else:
+            splits = {forced or "train": data if isinstance(data, list) else [data]}
+        for split, trajs in splits.items():
+            if not isinstance(trajs, (list, tuple)) or len(trajs) == 0:
+                raise DataError(f"{path}: split '{split}' holds no trajectories")
+            for k, t in enumerate(trajs):
+                _check_ggns(t, f"{path}: trajectory {split}[{k}]")
+                yield split, t
+
+
+def _check_ggns(t, where: str) -> None:
+    if not isinstance(t, dict):
+        raise DataError(f"{where}: not a dict of arrays")
+    for key in ("nodes_grid", "triangles_grid", "nodes_collider", "triangles_collider"):
+        if key not in t:
+            raise DataError(f"{where} lacks field '{key}'")
+    for key in ("nodes_grid", "nodes_collider"):
+        a = np.asarray(t[key])
+        if a.ndim != 3 or a.shape[2] != 2:
+            raise DataError(f"{where}: field '{key}' must be [T, N, 2], got {list(a.shape)}")
+    for key in ("triangles_grid", "triangles_collider"):
+        a = np.asarray(t[key])
+        if a.ndim != 2 or a.shape[1] != 3 or not np.issubdtype(a.dtype, np.integer):
+            raise DataError(f"{where}: field '{key}' must be integer [F, 3], got {list(a.shape)} {a.dtype}")
+    if len(t["nodes_grid"]) != len(t["nodes_collider"]):
+        raise DataError(f"{where}: fields 'nodes_grid' and 'nodes_collider' have different numbers of steps")
 
 
 def ggns_to_trajectory(t: dict, young: float = 5000.0) -> dict:
@@ -220,25 +279,50 @@ def ggns_to_trajectory(t: dict, young: float = 5000.0) -> dict:
             "lame": lame, "attrs": {"source": "ggns", "poisson": nu}}
 
 
-def convert(source, out, fmt: str, splits=("train", "valid", "test")) -> dict:
-    """Convert a DeepMind folder or a GGNS pickle into an sgunet HDF5 data set; returns counts."""
-    store = TrajectoryStore(out, create=True)
-    counts = {}
-    if fmt == "deepmind":
-        for split in splits:
-            if not (Path(source) / f"{split}.tfrecord").exists():
-                continue
-            for k, raw in enumerate(read_deepmind(source, split)):
-                store.append(split, k, deepmind_to_trajectory(raw))
+def convert(source, out, fmt: str, splits=("train", "valid", "test"), overwrite: bool = False) -> dict:
+    """Convert a DeepMind folder, a GGNS pickle or a folder of GGNS pickles into an sgunet HDF5 data
+    set at ``out``; returns {split: count}.
+
+    Atomic: everything is written into a temporary folder beside ``out`` that is renamed into place
+    only when every record converted; on any error nothing is left behind. A non-empty ``out`` is
+    refused unless ``overwrite``. A split file with zero records, or nothing converted, is an error."""
+    import shutil
+    import tempfile
+
+    source, out = Path(source), Path(out)
+    if fmt not in ("deepmind", "ggns"):
+        raise DataError(f"unknown format '{fmt}' (choose deepmind or ggns)")
+    if not source.exists():
+        raise DataError(f"{source}: no such file or folder")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
+        raise DataError(f"{out}: exists and is not empty; choose a new --out or pass --overwrite")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.converting-"))
+    try:
+        store = TrajectoryStore(tmp, create=True)
+        counts = {}
+        if fmt == "deepmind":
+            files = [s for s in splits if (source / f"{s}.tfrecord").exists()]
+            if not files:
+                raise DataError(f"{source}: no {', '.join(f'{s}.tfrecord' for s in splits)} to convert")
+            for split in files:
+                for k, raw in enumerate(read_deepmind(source, split)):
+                    store.append(split, k, deepmind_to_trajectory(raw))
+                    counts[split] = k + 1
+                if split not in counts:
+                    raise DataError(f"{source / f'{split}.tfrecord'}: holds zero records")
+        else:
+            for split, t in read_ggns(source):
+                k = counts.get(split, 0)
+                store.append(split, k, ggns_to_trajectory(t))
                 counts[split] = k + 1
-    elif fmt == "ggns":
-        index = {}
-        for split, t in read_ggns(source):
-            k = index.get(split, 0)
-            store.append(split, k, ggns_to_trajectory(t))
-            index[split] = counts[split] = k + 1
-    else:
-        raise ValueError(f"unknown format '{fmt}' (choose deepmind or ggns)")
-    first = next(iter(store.meta["splits"].values()))["trajectories"][0]
-    store.update_meta(scenario=f"converted-{fmt}", source=str(source), trajectory_length=first["num_steps"])
+        first = next(iter(store.meta["splits"].values()))["trajectories"][0]
+        store.update_meta(scenario=f"converted-{fmt}", source=str(source), trajectory_length=first["num_steps"])
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private; a data set is meant to be shared
+        if out.exists():
+            shutil.rmtree(out) if out.is_dir() else out.unlink()
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     return counts

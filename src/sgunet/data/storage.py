@@ -26,6 +26,7 @@ FIELDS = {  # name: (dtype, kind, shape description)
     "body": ("int32", "static", "[C]"),
     "lame": ("float32", "static", "[C, 2]"),
     "stress": ("float32", "dynamic", "[T, C]"),
+    "stress_node": ("float32", "dynamic", "[T, N]"),
 }
 REQUIRED = ("mesh_pos", "world_pos", "cells", "node_type")
 
@@ -61,10 +62,11 @@ def validate_trajectory(traj: dict, source: str) -> None:
     if traj["node_type"].shape != (n,):
         raise DataError(f"{source}: field 'node_type' must be [{n}], got {traj['node_type'].shape}")
     c = len(cells)
-    for name, shape in (("body", (c,)), ("lame", (c, 2)), ("stress", (world_pos.shape[0], c))):
+    t = world_pos.shape[0]
+    for name, shape in (("body", (c,)), ("lame", (c, 2)), ("stress", (t, c)), ("stress_node", (t, n))):
         if name in traj and traj[name].shape != shape:
             raise DataError(f"{source}: field '{name}' must be {list(shape)}, got {list(traj[name].shape)}")
-    for name in ("mesh_pos", "world_pos", "lame", "stress"):
+    for name in ("mesh_pos", "world_pos", "lame", "stress", "stress_node"):
         if name in traj and not np.isfinite(traj[name]).all():
             bad = np.argwhere(~np.isfinite(traj[name]))[0].tolist()
             raise DataError(f"{source}: field '{name}' has NaN/inf values (first at index {bad})")

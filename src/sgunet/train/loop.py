@@ -143,7 +143,8 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _lr_lambda(tc, steps))
     dc = cfg["data"]
     ratios = ratios_of(cfg["model"])
-    train_set = dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0), fraction=fraction, seed=seed,
+    train_set = dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0),
+                            time_noise=dc.get("time_noise", 0), fraction=fraction, seed=seed,
                             items=splits.get("train"))
     valid_set = dataset_for(cfg, data_dir, "valid", items=splits.get("valid"))
     start, best, history = 0, float("inf"), []
