@@ -124,3 +124,14 @@ def test_overfits_two_trajectories(tmp_path):
     train(cfg, data, tmp_path / "r", steps=600, seed=0, progress=False, device="cpu")
     res = evaluate_run(tmp_path / "r", data, "train", "last", limit=1, device="cpu")
     assert res["summary"]["rmse_vs_rest"]["mean"] <= 0.2, res["summary"]["rmse_vs_rest"]
+
+
+def test_cosine_schedule_checkpoint_loads_weights_only(plate_data, tmp_path):
+    from sgunet.config import load_config
+    from sgunet.train.checkpoint import load_checkpoint
+    from sgunet.train.loop import train
+
+    cfg = load_config("sgunet_deformable_plate", ["model.latent=16", "train.batch_size=2", "train.lr_warmup=2",
+                                                  "train.lr_schedule=cosine", "train.valid_every=100"])
+    train(cfg, plate_data, tmp_path / "r", steps=4, progress=False, device="cpu")
+    assert load_checkpoint(tmp_path / "r" / "last.pt")["step"] == 4

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import logging
 import os
 import time
@@ -79,8 +80,8 @@ def _lr_lambda(cfg_train: dict, total_steps: int):
         if step < warmup:
             return (step + 1) / warmup
         progress = min((step - warmup) / max(total_steps - warmup, 1), 1.0)
-        if schedule == "cosine":
-            return ratio + (1 - ratio) * 0.5 * (1 + np.cos(np.pi * progress))
+        if schedule == "cosine":  # Python floats: numpy scalars would break weights_only checkpoint loading
+            return ratio + (1 - ratio) * 0.5 * (1 + math.cos(math.pi * progress))
         return ratio ** progress
 
     return factor
