@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from sgunet.data.storage import TrajectoryStore
-from sgunet.train.experiment import experiment_splits, load_spec, run_list
+from sgunet.experiment import experiment_splits, load_spec, run_list
 from sgunet.train.metrics import mean_std, rollout_rmse
 
 OBSTACLE, NORMAL = 1, 0

@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from sgunet.data import generate as generate_mod
-from sgunet.data.dataset import TrajectoryDataset
+from sgunet.train.dataset import TrajectoryDataset
 from sgunet.fem import scenarios
 from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, largest_step_jump
 from sgunet.graph.batch import collate

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sgunet.data import formats
-from sgunet.data.dataset import TrajectoryDataset
+from sgunet.train.dataset import TrajectoryDataset
 from sgunet.data.export import export_trajectory
 from sgunet.data.generate import generate
 from sgunet.data.storage import DataError, TrajectoryStore
@@ -171,7 +171,7 @@ def test_export_xdmf_and_vtk(tmp_path, plate_data):
 
 
 def test_reshuffled_splits_keep_sizes(plate_data):
-    from sgunet.data.dataset import reshuffled_splits
+    from sgunet.data.splits import reshuffled_splits
 
     store = TrajectoryStore(plate_data)
     same = reshuffled_splits(store, 0)

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from sgunet.config import load_config
-from sgunet.data.dataset import TrajectoryDataset
+from sgunet.train.dataset import TrajectoryDataset
 from sgunet.graph.batch import collate
 from sgunet.train.device import resolve_device
 from sgunet.train.evaluate import evaluate_run, load_run

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from sgunet.config import load_config
-from sgunet.data.dataset import TrajectoryDataset
+from sgunet.train.dataset import TrajectoryDataset
 from sgunet.graph.batch import collate
 from sgunet.train.checkpoint import CheckpointError, check_compatible, load_checkpoint
 from sgunet.train.evaluate import evaluate_run, load_run

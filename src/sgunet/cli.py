@@ -63,7 +63,7 @@ def cmd_generate(args):
 
 def _stored_position(args) -> tuple[str, int]:
     """(stored split, position) of trajectory ``--traj`` of ``--split``, as reshuffled for ``--reshuffle``."""
-    from .data.dataset import reshuffled_splits
+    from .data.splits import reshuffled_splits
     from .data.storage import TrajectoryStore
 
     splits = reshuffled_splits(TrajectoryStore(args.data), args.reshuffle)
@@ -182,7 +182,7 @@ def cmd_render(args):
 
 
 def cmd_experiment(args):
-    from .train.experiment import load_spec, run_experiment, summarize
+    from .experiment import load_spec, run_experiment, summarize
 
     spec = load_spec(args.spec)
     _setup_logging(Path(spec["out"]))

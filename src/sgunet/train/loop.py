@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..data.dataset import StepBatchSampler, TrajectoryDataset
+from .dataset import StepBatchSampler, TrajectoryDataset
 from ..graph.batch import GraphBatch, collate
 from .device import resolve_device
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
@@ -118,7 +118,7 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
 
     ``prepare(simulator) -> (regularizer | None, report | None)`` initialises the model before
     training (fine-tuning: transfer mapping and the L2-SP penalty). ``splits`` = {"train": items,
-    "valid": items} replaces the stored splits (see ``data.dataset.reshuffled_splits``).
+    "valid": items} replaces the stored splits (see ``data.splits.reshuffled_splits``).
     ``device`` (auto|cpu|cuda[:k]) and ``precision`` (fp32|bf16) override ``train.device`` /
     ``train.precision`` of the config.
     """

@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ..data.normalization import GraphNormalizers
+from .normalization import GraphNormalizers
 from ..models import build_model
 from ..models.heterogeneous import feature_sizes
 from .device import autocast, check_precision

@@ -1,38 +1,14 @@
 """Training samples (trajectory, t) from an HDF5 data set, with static graph topology and DFS
-pooling hierarchy built once per trajectory and cached."""
+pooling hierarchy built once per trajectory and cached (learning side: it builds graphs)."""
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import torch
 
-from ..mesh import mean_edge_length
+from ..data.splits import select_fraction
+from ..data.storage import DataError, TrajectoryStore
 from ..graph.hetero import KINEMATIC_TYPES, build_topology, build_sample
-from .storage import DataError, TrajectoryStore
-
-
-def reshuffled_splits(store: TrajectoryStore, seed: int) -> dict[str, list]:
-    """All trajectories of the store re-dealt into splits of the same sizes (appendix A: the
-    splits are reshuffled for every repetition); seed 0 keeps the stored splits."""
-    names = list(store.meta["splits"])
-    pool = [(sp, p) for sp in names for p in range(len(store.split_entries(sp)))]
-    if seed != 0:
-        pool = [pool[i] for i in np.random.default_rng([seed, 104729]).permutation(len(pool))]
-    out, start = {}, 0
-    for sp in names:
-        n = len(store.split_entries(sp))
-        out[sp] = pool[start:start + n]
-        start += n
-    return out
-
-
-def select_fraction(num: int, fraction: int, seed: int) -> np.ndarray:
-    """Positions of the ceil(num / fraction) trajectories kept for a 1/fraction run (seeded)."""
-    if fraction < 1:
-        raise ValueError(f"--fraction must be >= 1 (keep 1/K of the training set), got {fraction}")
-    keep = max(1, math.ceil(num / fraction))
-    return np.sort(np.random.default_rng([seed, 7919]).permutation(num)[:keep])
+from ..mesh import mean_edge_length
 
 
 class TrajectoryDataset(torch.utils.data.Dataset):

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..parallel import spawn_pool
+from .parallel import spawn_pool
 
 log = logging.getLogger(__name__)
 METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "uniform": "Fine-tuned (uni)"}
@@ -58,8 +58,8 @@ def _write_json(path: Path, obj) -> None:
 
 def experiment_splits(spec: dict, seed: int) -> dict:
     """The splits a run of ``seed`` uses: reshuffled per seed unless the spec says ``reshuffle: false``."""
-    from ..data.dataset import reshuffled_splits
-    from ..data.storage import TrajectoryStore
+    from .data.splits import reshuffled_splits
+    from .data.storage import TrajectoryStore
 
     return reshuffled_splits(TrajectoryStore(spec["data"]), seed if spec.get("reshuffle", True) else 0)
 
@@ -68,10 +68,10 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     """Train and score one run (on ``device``, in ``precision``); returns its result record."""
     import torch
 
-    from ..config import load_config
-    from .evaluate import evaluate_run
-    from .finetune import make_prepare
-    from .loop import train
+    from .config import load_config
+    from .train.evaluate import evaluate_run
+    from .train.finetune import make_prepare
+    from .train.loop import train
 
     torch.set_num_threads(1)
     cfg = load_config(spec["models"][run["model"]], list(spec.get("overrides", [])) + run["overrides"])
@@ -110,7 +110,7 @@ def ensure_data(spec: dict, workers: int) -> None:
     gen = spec.get("generate")
     if not gen:
         return
-    from ..data.generate import generate
+    from .data.generate import generate
 
     summary = generate(gen["scenario"], spec["data"], gen["splits"], seed=gen.get("seed", 0), workers=workers,
                        steps=gen.get("steps"), options=gen.get("options", {}))
@@ -162,7 +162,7 @@ def _fmt(values) -> str:
 
 
 def summarize(spec_path) -> Path:
-    from ..viz.render import validation_curves
+    from .viz.render import validation_curves
 
     spec = load_spec(spec_path)
     results = _results(spec)

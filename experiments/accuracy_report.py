@@ -1,0 +1,91 @@
+"""The accuracy study's report (issue 13): per recipe, validation rollout RMSE against training
+step and against wall-clock time (mean over seeds), test RMSE next to the two trivial predictors
+on the same test trajectories, RMSE@1/@10/@50, error growth rmse_50 / rmse_1, Welch p-values of each
+recipe against the first one, and the error against rollout step. Reads the run JSONs of
+``sgunet experiment experiments/accuracy.yaml``; writes results/accuracy/report.md and pictures.
+
+Usage: python experiments/accuracy_report.py [SPEC]"""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from sgunet.data.storage import TrajectoryStore
+from sgunet.experiment import experiment_splits, load_spec
+from sgunet.train.metrics import baseline_rmse, mean_std
+from sgunet.viz.render import validation_curves
+
+
+def fmt(values, digits=4):
+    m = mean_std(values)
+    return f"{m['mean']:.{digits}g} ± {m['std']:.2g}"
+
+
+def baselines(spec, split, seed):
+    store = TrajectoryStore(spec["data"])
+    rows = []
+    for sp, pos in experiment_splits(spec, seed)[split][: spec.get("evaluate_limit")]:
+        traj = store.load(sp, pos)
+        rows.append(baseline_rmse(traj, traj["node_type"] != 1, len(traj["world_pos"])))
+    return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+
+
+def main(spec_path="experiments/accuracy.yaml"):
+    spec = load_spec(spec_path)
+    out = Path(spec["out"])
+    runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
+    tags = list(dict.fromkeys(r["tag"] for r in runs))
+    base = {split: baselines(spec, split, 0) for split in ("valid", "test")}
+    lines = ["# Accuracy study (issue 13)", "", spec["description"].strip(), "",
+             f"Regenerate: `{spec['command']}` then `python experiments/accuracy_report.py`.", "",
+             f"Trivial predictors on the same trajectories — validation: rest {base['valid']['rest_rmse_all']:.4g}, "
+             f"rigid follow {base['valid']['follow_rmse_all']:.4g}; test: rest {base['test']['rest_rmse_all']:.4g}, "
+             f"rigid follow {base['test']['follow_rmse_all']:.4g}.", "",
+             "Recipes are ranked by **validation**; the test columns are reported, not used for choosing.", "",
+             "| recipe | seeds | best valid RMSE | valid / rest | test RMSE (best-valid ckpt) | test / rest | "
+             "test / follow | RMSE@1 | @10 | @50 | @50 / @1 | best@1000 → best@2000 | wall s | p (test vs first) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    first = None
+    curves_step, curves_wall, curves_err = {}, {}, {}
+    for tag in tags:
+        rs = [r for r in runs if r["tag"] == tag]
+        test = [r["scores"]["test"]["rmse_all"]["mean"] for r in rs]
+        first = first if first is not None else test
+        p = stats.ttest_ind(test, first, equal_var=False).pvalue if len(rs) > 1 and test is not first else float("nan")
+        h = [{e["step"]: e["valid_rmse"] for e in r["history"]} for r in rs]
+        b1000 = [min(v for s, v in hh.items() if s <= 1000) for hh in h]
+        b_end = [min(hh.values()) for hh in h]
+        r1 = [r["scores"]["test"]["rmse_1"]["mean"] for r in rs]
+        r10 = [r["scores"]["test"]["rmse_10"]["mean"] for r in rs]
+        r50 = [r["scores"]["test"]["rmse_50"]["mean"] for r in rs]
+        lines.append(
+            f"| {tag} | {len(rs)} | {fmt(b_end)} | {np.mean(b_end) / base['valid']['rest_rmse_all']:.3f} | {fmt(test)} | "
+            f"{np.mean(test) / base['test']['rest_rmse_all']:.3f} | {np.mean(test) / base['test']['follow_rmse_all']:.3f} | "
+            f"{fmt(r1, 3)} | {fmt(r10, 3)} | {fmt(r50, 3)} | {np.mean(np.array(r50) / np.array(r1)):.1f} | "
+            f"{np.mean(b1000):.4g} → {np.mean(b_end):.4g} ({100 * (1 - np.mean(b_end) / np.mean(b1000)):.0f}% better) | "
+            f"{np.mean([r['wall_time_s'] for r in rs]):.0f} | {p:.3g} |")
+        steps = sorted(h[0])
+        curves_step[tag] = [(s, float(np.mean([hh[s] for hh in h if s in hh]))) for s in steps]
+        walls = [{e["step"]: e.get("wall_s") for e in r["history"]} for r in rs]
+        if all(w.get(steps[0]) is not None for w in walls):
+            curves_wall[tag] = [(float(np.mean([w[s] for w in walls if s in w])) / 60, v) for s, v in curves_step[tag]]
+        per_step = [r["scores"]["test"].get("rmse_per_step") for r in rs]
+        if all(per_step):
+            curve = np.sqrt(np.mean(np.square(per_step), axis=0))
+            curves_err[tag] = list(enumerate(curve.tolist(), start=1))
+    pics = [validation_curves(curves_step, out / "valid_vs_step.png", "validation rollout RMSE vs training step")]
+    if curves_wall:
+        pics.append(validation_curves(curves_wall, out / "valid_vs_wall.png", "validation rollout RMSE vs wall time",
+                                      xlabel="wall-clock minutes (one CPU thread)"))
+    if curves_err:
+        pics.append(validation_curves(curves_err, out / "test_error_vs_rollout_step.png",
+                                      "test RMSE at each rollout step", xlabel="rollout step", ylabel="RMSE"))
+    lines += [""] + [f"![{p.stem}]({p.name})" for p in pics]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    print(out / "report.md")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

@@ -1,0 +1,62 @@
+"""Dependencies flow one way: mesh/parallel/config · fem · data · graph · models · transfer · train ·
+viz · apps (demo, experiment) · cli. Checked by walking every import of every module (also the
+imports inside functions), plus: fem knows no torch, models touch no files or solver."""
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "sgunet"
+LAYERS = [("mesh", "parallel", "config"), ("fem",), ("data",), ("graph",), ("models",), ("transfer",), ("train",),
+          ("viz",), ("demo", "experiment"), ("cli",), ("__main__",)]
+LEVEL = {name: i for i, names in enumerate(LAYERS) for name in names}
+EXTRA = {"transfer": {"models"}}  # transfer knows only models (and the base layer)
+
+
+def _top(module: Path) -> str:
+    rel = module.relative_to(SRC)
+    return rel.parts[0].removesuffix(".py")
+
+
+def _imports(module: Path):
+    """(top-level sgunet part, external root) of every import in ``module``."""
+    tree = ast.parse(module.read_text())
+    pkg = module.relative_to(SRC).parent.parts
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg[: len(pkg) - node.level + 1] if node.level > 1 else pkg
+                parts = list(base) + (node.module.split(".") if node.module else [])
+                if not parts:  # "from . import x" at the package root
+                    parts = [a.name for a in node.names]
+                yield parts[0], None
+            elif node.module and node.module.split(".")[0] == "sgunet":
+                yield node.module.split(".")[1], None
+            elif node.module:
+                yield None, node.module.split(".")[0]
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                yield None, a.name.split(".")[0]
+
+
+MODULES = sorted(p for p in SRC.rglob("*.py") if _top(p) in LEVEL)
+
+
+@pytest.mark.parametrize("module", MODULES, ids=[str(m.relative_to(SRC)) for m in MODULES])
+def test_imports_flow_one_way(module):
+    own = _top(module)
+    for part, external in _imports(module):
+        if part is not None and part != own and part in LEVEL:
+            assert LEVEL[part] < LEVEL[own], f"{module.relative_to(SRC)} imports sgunet.{part} (a higher layer)"
+            if own in EXTRA:
+                assert LEVEL[part] == 0 or part in EXTRA[own], f"{module.relative_to(SRC)} imports sgunet.{part}"
+        if own == "fem":
+            assert external != "torch", f"{module.relative_to(SRC)} imports torch"
+        if own == "models":
+            assert external not in ("h5py", "meshio", "json", "pickle", "scipy"), \
+                f"{module.relative_to(SRC)} imports {external}"
+
+
+def test_every_module_is_in_a_layer():
+    assert all(_top(p) in LEVEL or p.name == "__init__.py" for p in SRC.rglob("*.py")), \
+        [str(p) for p in SRC.rglob("*.py") if _top(p) not in LEVEL]
