@@ -135,3 +135,17 @@ def test_cosine_schedule_checkpoint_loads_weights_only(plate_data, tmp_path):
                                                   "train.lr_schedule=cosine", "train.valid_every=100"])
     train(cfg, plate_data, tmp_path / "r", steps=4, progress=False, device="cpu")
     assert load_checkpoint(tmp_path / "r" / "last.pt")["step"] == 4
+
+
+def test_batched_rollouts_equal_single_ones(plate_data, tmp_path):
+    from sgunet.config import load_config
+    from sgunet.train.evaluate import evaluate_run
+    from sgunet.train.loop import train
+
+    cfg = load_config("sgunet_deformable_plate", ["model.latent=16", "train.batch_size=2", "train.valid_every=100"])
+    train(cfg, plate_data, tmp_path / "r", steps=5, progress=False, device="cpu")
+    one = evaluate_run(tmp_path / "r", plate_data, "train", "last", limit=3, device="cpu")
+    many = evaluate_run(tmp_path / "r", plate_data, "train", "last", limit=3, device="cpu", batch=3)
+    for a, b in zip(one["per_trajectory"], many["per_trajectory"]):
+        assert a["rmse_all"] == pytest.approx(b["rmse_all"], rel=1e-4)
+    assert one["summary"]["rest_rmse_all"]["mean"] == many["summary"]["rest_rmse_all"]["mean"]

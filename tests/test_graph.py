@@ -68,3 +68,27 @@ def test_contact_edges_between_bodies_only():
 def test_bad_meshes_are_named(pos, cells, msg):
     with pytest.raises(MeshError, match=msg):
         build_topology(pos, cells, np.zeros(len(pos), int), source="mesh.h5")
+
+
+def test_batch_of_graphs_gives_each_graph_its_own_prediction(plate_data):
+    """Regression: a batch's level-0 element edges are all E-E edges, then all contact edges; the
+    pooled edge maps must follow that order (they once followed each sample's own order, which
+    mixed the coarse edge latents of different graphs in every SguNet batch)."""
+    import torch
+
+    from sgunet.graph.batch import collate
+    from sgunet.train.dataset import TrajectoryDataset
+    from sgunet.train.simulator import LearnedSimulator
+
+    from helpers import small_cfg
+
+    ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
+    samples = [ds[(int(ds.offsets[k]) + 3, 0)] for k in range(3)]
+    assert all(s["edges"]["contact"].shape[1] > 0 for s in samples)
+    torch.manual_seed(0)
+    sim = LearnedSimulator(small_cfg(ratios=[2, 2]))
+    sim(collate(samples), accumulate=True)
+    with torch.no_grad():
+        together = sim.predict_delta(collate(samples))
+        alone = torch.cat([sim.predict_delta(collate([s])) for s in samples])
+    torch.testing.assert_close(together, alone, rtol=1e-5, atol=1e-7)

@@ -133,7 +133,7 @@ def cmd_evaluate(args):
     from .train.evaluate import evaluate_run
 
     result = evaluate_run(args.run, args.data, args.split, args.checkpoint, args.steps, args.limit,
-                          device=args.device, precision=args.precision)
+                          device=args.device, precision=args.precision, batch=args.batch)
     Path(args.run, f"eval_{args.split}.json").write_text(json.dumps(result, indent=2))
     if args.json:
         print(json.dumps(result, indent=2))
@@ -266,6 +266,7 @@ def build_parser():
     s.add_argument("--checkpoint", default="best", choices=["best", "last"])
     s.add_argument("--steps", type=int)
     s.add_argument("--limit", type=int)
+    s.add_argument("--batch", type=int, default=1, help="trajectories rolled out together as one batch")
     s.add_argument("--json", action="store_true")
     _add_engine_options(s)
     s.set_defaults(fn=cmd_evaluate)

@@ -83,11 +83,16 @@ def collate(samples: list[dict]) -> GraphBatch:
         coarse_off = np.concatenate([[0], np.cumsum(coarse_counts)[:-1]])
         coarse_edge_counts = np.array([p["coarse_edge_index"].shape[1] for p in per])
         coarse_edge_off = np.concatenate([[0], np.cumsum(coarse_edge_counts)[:-1]])
+        maps = [np.where(p["edge_map"] >= 0, p["edge_map"] + coarse_edge_off[i], -1) for i, p in enumerate(per)]
+        if lv == 0:
+            # a sample's level-0 edges are its E-E edges then its contact edges, but the batch's
+            # element edges are all E-E edges then all contact edges (``elem_edge_index``): reorder
+            n_ee = [s["edges"]["ee"].shape[1] for s in samples]
+            maps = [m[:n] for m, n in zip(maps, n_ee)] + [m[n:] for m, n in zip(maps, n_ee)]
         levels.append({
             "clusters": torch.from_numpy(np.concatenate([p["clusters"] + coarse_off[i] for i, p in enumerate(per)])),
             "num_coarse": int(coarse_counts.sum()),
-            "edge_map": torch.from_numpy(np.concatenate(
-                [np.where(p["edge_map"] >= 0, p["edge_map"] + coarse_edge_off[i], -1) for i, p in enumerate(per)])),
+            "edge_map": torch.from_numpy(np.concatenate(maps)),
             "coarse_edge_index": torch.from_numpy(np.concatenate(
                 [p["coarse_edge_index"] + coarse_off[i] for i, p in enumerate(per)], axis=1)),
         })

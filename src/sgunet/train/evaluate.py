@@ -9,7 +9,7 @@ from .device import resolve_device
 from .checkpoint import check_compatible, load_checkpoint
 from .loop import dataset_for
 from .metrics import mean_std
-from .rollout import evaluate_trajectory
+from .rollout import rollout_many, score_rollout
 from .simulator import LearnedSimulator
 
 
@@ -32,19 +32,26 @@ SERIES_KEYS = ("trajectory", "rmse_per_step", "prediction")
 
 
 def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None, items=None,
-                 keep_predictions: bool = False, device: str | None = "auto", precision: str | None = None) -> dict:
+                 keep_predictions: bool = False, device: str | None = "auto", precision: str | None = None,
+                 batch: int = 1) -> dict:
     """Rollout metrics of ``run``'s checkpoint on ``split`` (or on explicit ``items``): per trajectory,
     mean ± std of every scalar, and the mean RMSE per step (``rmse_per_step`` [T-1], root of the
     mean squared error over trajectories). With ``keep_predictions`` each per-trajectory record keeps
-    its rollout [T, N, d] (for pictures, without rolling out again)."""
+    its rollout [T, N, d] (for pictures, without rolling out again). ``batch`` trajectories are
+    rolled out together, one batched forward per step (``rollout_s_per_step`` is then the batch's
+    time per step divided by the number of trajectories in it)."""
     sim, cfg = load_run(Path(run), which, device, precision)
     ds = dataset_for(cfg, data, split, items=items, allow_discontinuous=True)
     per = []
-    for k in range(len(ds.items) if limit is None else min(limit, len(ds.items))):
-        r = evaluate_trajectory(sim, ds.trajectory(k), ds.topology(k), ds.radius(k), num_steps,
-                                keep_prediction=keep_predictions)
-        r["trajectory"] = list(ds.items[k])
-        per.append(r)
+    count = len(ds.items) if limit is None else min(limit, len(ds.items))
+    for start in range(0, count, max(batch, 1)):
+        ks = list(range(start, min(start + max(batch, 1), count)))
+        preds, wall = rollout_many(sim, [ds.trajectory(k) for k in ks], [ds.topology(k) for k in ks],
+                                   [ds.radius(k) for k in ks], num_steps)
+        for k, pred in zip(ks, preds):
+            r = score_rollout(ds.trajectory(k), ds.topology(k), pred, wall / len(ks), keep_predictions)
+            r["trajectory"] = list(ds.items[k])
+            per.append(r)
     keys = [k for k in per[0] if k not in SERIES_KEYS]
     length = min(len(p["rmse_per_step"]) for p in per)
     curve = np.sqrt(np.mean([np.square(p["rmse_per_step"][:length]) for p in per], axis=0))

@@ -41,24 +41,37 @@ def advance(simulator, topos: list[MeshTopology], mesh_positions: list[np.ndarra
 
 
 @torch.no_grad()
+def rollout_many(simulator, trajs: list[dict], topos: list[MeshTopology], contact_radius, num_steps: int | None = None,
+                 predict_delta=None) -> tuple[list[np.ndarray], float]:
+    """Roll several trajectories out together, one batch per step (each until its own end).
+
+    Returns the predicted positions [T_g, N_g, d] of each and the wall time per step of the batch (s).
+    ``contact_radius``: one radius or one per trajectory; ``predict_delta(batch)`` overrides the
+    simulator (used to check the evaluator with the true Delta x)."""
+    if predict_delta is None:
+        simulator.eval()
+    worlds = [t["world_pos"].astype(np.float64) for t in trajs]
+    mesh_pos = [t["mesh_pos"].astype(np.float64) for t in trajs]
+    radii = list(contact_radius) if np.ndim(contact_radius) else [contact_radius] * len(trajs)
+    lengths = [len(w) - 1 if num_steps is None else min(num_steps, len(w) - 1) for w in worlds]
+    frames = [[w[0].copy()] for w in worlds]
+    t0 = time.perf_counter()
+    for t in range(max(lengths)):
+        active = [g for g, n in enumerate(lengths) if t < n]
+        new = advance(simulator, [topos[g] for g in active], [mesh_pos[g] for g in active],
+                      [frames[g][-1] for g in active], [worlds[g][t + 1] for g in active], [radii[g] for g in active],
+                      predict_delta)
+        for g, x in zip(active, new):
+            frames[g].append(x)
+    wall = (time.perf_counter() - t0) / max(max(lengths), 1)
+    return [np.stack(f) for f in frames], wall
+
+
 def rollout(simulator, traj: dict, topo, contact_radius: float, num_steps: int | None = None,
             predict_delta=None) -> tuple[np.ndarray, float]:
-    """Returns predicted positions [T, N, d] and wall time per step (s).
-
-    ``predict_delta(batch)`` overrides the simulator (used to check the evaluator with the true
-    Delta x)."""
-    simulator.eval()
-    world = traj["world_pos"].astype(np.float64)
-    mesh_pos = traj["mesh_pos"].astype(np.float64)
-    steps = len(world) - 1 if num_steps is None else min(num_steps, len(world) - 1)
-    x = world[0].copy()
-    frames = [x.copy()]
-    t0 = time.perf_counter()
-    for t in range(steps):
-        (x,) = advance(simulator, [topo], [mesh_pos], [x], [world[t + 1]], contact_radius, predict_delta)
-        frames.append(x.copy())
-    wall = (time.perf_counter() - t0) / max(steps, 1)
-    return np.stack(frames), wall
+    """Predicted positions [T, N, d] of one trajectory and the wall time per step (s)."""
+    (pred,), wall = rollout_many(simulator, [traj], [topo], contact_radius, num_steps, predict_delta)
+    return pred, wall
 
 
 def scored_nodes(topo) -> np.ndarray:
@@ -66,11 +79,10 @@ def scored_nodes(topo) -> np.ndarray:
     return topo.node_type != OBSTACLE
 
 
-def evaluate_trajectory(simulator, traj, topo, contact_radius, num_steps=None, keep_prediction: bool = False) -> dict:
-    """Rollout scores of one trajectory: ``rmse_all``, ``rmse_<h>``, the same RMSE of the trivial
-    predictors (``rest_rmse_all``, ``follow_rmse_all``) and the learned/rest ratio, the RMSE per
-    step (``rmse_per_step`` [T-1]), timings; ``prediction`` [T, N, d] if ``keep_prediction``."""
-    pred, wall = rollout(simulator, traj, topo, contact_radius, num_steps)
+def score_rollout(traj: dict, topo, pred: np.ndarray, wall: float, keep_prediction: bool = False) -> dict:
+    """Scores of a rollout ``pred`` [T, N, d] of ``traj``: ``rmse_all``, ``rmse_<h>``, the same RMSE of
+    the trivial predictors (``rest_rmse_all``, ``follow_rmse_all``) and the learned/trivial ratios,
+    the RMSE per step (``rmse_per_step`` [T-1]), timings; ``prediction`` if ``keep_prediction``."""
     truth = traj["world_pos"][: len(pred)].astype(np.float64)
     mask = scored_nodes(topo)
     out = rollout_rmse(pred, truth, mask)
@@ -86,3 +98,9 @@ def evaluate_trajectory(simulator, traj, topo, contact_radius, num_steps=None, k
     if keep_prediction:
         out["prediction"] = pred
     return out
+
+
+def evaluate_trajectory(simulator, traj, topo, contact_radius, num_steps=None, keep_prediction: bool = False) -> dict:
+    """Roll ``traj`` out and score it (see :func:`score_rollout`)."""
+    pred, wall = rollout(simulator, traj, topo, contact_radius, num_steps)
+    return score_rollout(traj, topo, pred, wall, keep_prediction)
