@@ -44,27 +44,6 @@ class Capsule:
         return dist - self.radius, normal
 
 
-class Box:
-    """Axis-aligned box given by centre and half extents."""
-
-    def __init__(self, center, half_extents):
-        self.center, self.half = np.asarray(center, float), np.asarray(half_extents, float)
-
-    def signed_distance(self, x: np.ndarray, offset: np.ndarray):
-        rel = x - (self.center + offset)
-        q = np.abs(rel) - self.half
-        outside = np.maximum(q, 0.0)
-        out_norm = np.linalg.norm(outside, axis=1)
-        inside = np.minimum(q.max(axis=1), 0.0)
-        phi = out_norm + inside
-        normal = np.sign(rel) * outside / np.maximum(out_norm, 1e-300)[:, None]
-        axis = q.argmax(axis=1)
-        in_normal = np.zeros_like(rel)
-        in_normal[np.arange(len(x)), axis] = np.sign(rel[np.arange(len(x)), axis])
-        normal = np.where((out_norm > 0)[:, None], normal, in_normal)
-        return phi, normal
-
-
 class RigidObstacle:
     """Quadratic penalty E = k/2 sum max(0, -phi(x_v))^2 over candidate nodes against a rigid shape
     translated by ``offset`` (set by the scenario at every load step)."""
@@ -148,13 +127,11 @@ class IPCContact:
         h = mean_edge_length(rest, cells)
         self.kappa = 0.1 * young * h * h / (4.33 * self.dhat ** 3)
         self.barrier = ipctk.BarrierPotential(self.dhat, self.kappa)
-        self.num_collisions = 0
 
     def _collisions(self, x):
         v = self.mesh.vertices(x)
         c = self._ipc.NormalCollisions()
         c.build(self.mesh, v, self.dhat)
-        self.num_collisions = len(c)
         return v, c
 
     def energy(self, x):

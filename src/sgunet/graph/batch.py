@@ -20,8 +20,7 @@ class GraphBatch:
 
     x_mesh [N, F_M], x_elem [C, F_E]; edges[s] [2, E_s] (row 0 source, row 1 target);
     edge_attr[s] [E_s, F_s]; levels[i] = {clusters [n_i], num_coarse, edge_map [E_i],
-    coarse_edge_index [2, E_{i+1}]}; targets [N, d] / [C, d]; masks [N] / [C] bool;
-    mesh_graph [N] / elem_graph [C] graph index of each node.
+    coarse_edge_index [2, E_{i+1}]}; targets [N, d] / [C, d]; masks [N] / [C] bool.
     """
 
     x_mesh: torch.Tensor
@@ -33,8 +32,6 @@ class GraphBatch:
     target_elem: torch.Tensor
     mask_mesh: torch.Tensor
     mask_elem: torch.Tensor
-    mesh_graph: torch.Tensor
-    elem_graph: torch.Tensor
     num_graphs: int
 
     @property
@@ -105,7 +102,5 @@ def collate(samples: list[dict]) -> GraphBatch:
         x_mesh=cat("x_mesh"), x_elem=cat("x_elem"), edges=edges, edge_attr=edge_attr, levels=levels,
         target_mesh=cat("target_mesh"), target_elem=cat("target_elem"),
         mask_mesh=cat("mask_mesh", torch.bool), mask_elem=cat("mask_elem", torch.bool),
-        mesh_graph=torch.from_numpy(np.repeat(np.arange(len(samples)), counts["mesh"])),
-        elem_graph=torch.from_numpy(np.repeat(np.arange(len(samples)), counts["elem"])),
         num_graphs=len(samples),
     )

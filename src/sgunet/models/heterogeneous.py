@@ -20,6 +20,8 @@ def feature_sizes(dim: int, num_node_types: int = 4) -> dict:
 
 
 class Encoder(nn.Module):
+    """Node/edge MLPs to the latent size, then Processors M->M, E->E (with contact) and M->E."""
+
     def __init__(self, dim: int, latent: int, steps: int, hidden_layers: int = 2):
         super().__init__()
         sizes = feature_sizes(dim)
@@ -36,14 +38,16 @@ class Encoder(nn.Module):
         e = {k: self.edge_mlps[k](inputs["edge_attr"][k]) for k in EDGE_INPUTS}
         h_mesh = self.mesh_mlp(inputs["x_mesh"])
         h_elem = self.elem_mlp(inputs["x_elem"])
-        h_mesh, _ = self.mesh_processor(h_mesh, h_mesh, batch.edges["mm"], e["mm"], same_set=True)
+        h_mesh, _ = self.mesh_processor(h_mesh, batch.edges["mm"], e["mm"])
         e_elem = torch.cat([e["ee"], e["contact"]], dim=0)
-        h_elem, e_elem = self.elem_processor(h_elem, h_elem, batch.elem_edge_index, e_elem, same_set=True)
-        h_elem, _ = self.mesh_to_elem(h_mesh, h_elem, batch.edges["me"], e["me"], same_set=False)
+        h_elem, e_elem = self.elem_processor(h_elem, batch.elem_edge_index, e_elem)
+        h_elem, _ = self.mesh_to_elem((h_mesh, h_elem), batch.edges["me"], e["me"])
         return h_mesh, h_elem, e_elem, e["em"]
 
 
 class Decoder(nn.Module):
+    """Element MLP (element targets), one E->M Graph-Net block, mesh MLP (mesh targets)."""
+
     def __init__(self, dim: int, latent: int, hidden_layers: int = 2):
         super().__init__()
         self.elem_mlp = MLP(latent, dim, latent, hidden_layers, layer_norm=False)

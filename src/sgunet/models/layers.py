@@ -73,8 +73,12 @@ class Processor(nn.Module):
         super().__init__()
         self.blocks = nn.ModuleList(GraphNetBlock(latent, hidden_layers) for _ in range(steps))
 
-    def forward(self, x_src, x_tgt, edge_index, e, same_set: bool):
-        """Homogeneous (``same_set``: source = target nodes, updated together) or bipartite flow."""
+    def forward(self, x, edge_index: torch.Tensor, e: torch.Tensor):
+        """PyG-style: ``x`` [n, L] for message passing within one node set (sources are the
+        updated nodes), or ``(x_src [S, L], x_tgt [T, L])`` for a bipartite flow (sources fixed).
+        edge_index [2, E], e [E, L] -> (updated target latents, updated edge latents [E, L])."""
+        bipartite = isinstance(x, tuple)
+        x_src, x_tgt = x if bipartite else (x, x)
         for block in self.blocks:
-            x_tgt, e = block(x_tgt if same_set else x_src, x_tgt, edge_index, e)
+            x_tgt, e = block(x_src if bipartite else x_tgt, x_tgt, edge_index, e)
         return x_tgt, e

@@ -7,10 +7,14 @@ from .layers import Processor
 
 
 class MeshGraphNet(MeshSimulator):
+    """Encoder -> ``processor_steps`` Graph-Net blocks on G^E (no pooling) -> decoder.
+
+    Forward: ``(batch, inputs)`` -> normalised Delta x of mesh nodes [N, d] and element nodes [C, d]."""
+
     def __init__(self, dim: int, latent: int, encoder_steps: int, processor_steps: int, hidden_layers: int = 2):
         super().__init__(dim, latent, encoder_steps, hidden_layers)
         self.processor = Processor(processor_steps, latent, hidden_layers)
 
     def process(self, batch, h_elem, e_elem):
-        h, _ = self.processor(h_elem, h_elem, batch.elem_edge_index, e_elem, same_set=True)
+        h, _ = self.processor(h_elem, batch.elem_edge_index, e_elem)
         return h

@@ -15,6 +15,9 @@ from .layers import Processor, scatter_mean
 
 
 class GUnet(nn.Module):
+    """Graph U-Net on the element graph: one down and one up Processor of ``steps`` blocks per
+    pooling ratio, and a bottom Processor; clusters come from the batch's DFS levels."""
+
     def __init__(self, ratios, steps: int, latent: int, hidden_layers: int = 2):
         super().__init__()
         self.ratios = list(ratios)
@@ -29,20 +32,24 @@ class GUnet(nn.Module):
                              f"(pooling ratios {self.ratios}); rebuild the data with the model's ratios")
         skips = []
         for down, level in zip(self.down_processors, levels):
-            h, e = down(h, h, edge_index, e, same_set=True)
+            h, e = down(h, edge_index, e)
             skips.append((h, e, edge_index))
             h = scatter_mean(h, level["clusters"], level["num_coarse"])
             valid = level["edge_map"] >= 0
             e = scatter_mean(e[valid], level["edge_map"][valid], level["coarse_edge_index"].shape[1])
             edge_index = level["coarse_edge_index"]
-        h, _ = self.bottom(h, h, edge_index, e, same_set=True)
+        h, _ = self.bottom(h, edge_index, e)
         for up, level, (h_skip, e_skip, ei) in reversed(list(zip(self.up_processors, levels, skips))):
             h = h_skip + h[level["clusters"]]
-            h, _ = up(h, h, ei, e_skip, same_set=True)
+            h, _ = up(h, ei, e_skip)
         return h
 
 
 class SguNet(MeshSimulator):
+    """Heterogeneous encoder -> GUnet (``ratios``: pooling ratio per stage) -> decoder.
+
+    Forward: ``(batch, inputs)`` -> normalised Delta x of mesh nodes [N, d] and element nodes [C, d]."""
+
     def __init__(self, dim: int, latent: int, encoder_steps: int, gunet_steps: int, ratios, hidden_layers: int = 2):
         super().__init__(dim, latent, encoder_steps, hidden_layers)
         self.gunet = GUnet(ratios, gunet_steps, latent, hidden_layers)
