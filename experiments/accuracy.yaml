@@ -23,5 +23,8 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: lr1e3tn4,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0003, data.time_noise=4]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: lr1e3nodisp,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: pf1,
      overrides: [train.pushforward=1, train.pushforward_after=250]}

@@ -294,7 +294,7 @@ def build_parser():
     s.set_defaults(fn=cmd_experiment)
 
     s = sub.add_parser("demo", help="small end-to-end run on generated 2D plates")
-    s.add_argument("--out", default="results/demo")
+    s.add_argument("--out", default="runs/demo")
     s.add_argument("--minutes", type=float, default=8.0, help="training budget for both models together")
     _add_engine_options(s, precision=False)
     s.set_defaults(fn=cmd_demo)

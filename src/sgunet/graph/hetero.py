@@ -26,6 +26,11 @@ NORMAL, OBSTACLE, CLAMPED = 0, 1, 3
 KINEMATIC_TYPES = (OBSTACLE, CLAMPED)
 
 
+def displacement_columns(dim: int) -> dict[str, slice]:
+    """Columns of x^t - x^0 in the mesh- and element-node features (for models that leave them out)."""
+    return {"x_mesh": slice(NUM_NODE_TYPES, NUM_NODE_TYPES + dim), "x_elem": slice(2, 2 + dim)}
+
+
 def _both_directions(pairs: np.ndarray) -> np.ndarray:
     return np.concatenate([pairs.T, pairs[:, ::-1].T], axis=1).astype(np.int64)
 

@@ -5,6 +5,7 @@ import torch
 from torch import nn
 
 from .normalization import GraphNormalizers
+from ..graph.hetero import displacement_columns
 from ..models import build_model
 from ..models.heterogeneous import feature_sizes
 from .device import autocast, check_precision
@@ -12,7 +13,9 @@ from .device import autocast, check_precision
 
 class LearnedSimulator(nn.Module):
     """``model_cfg`` -> model + normalisers. ``precision`` ``bf16`` runs the model under bf16
-    autocast; normalisers, targets, loss (and the optimiser state) stay fp32."""
+    autocast; normalisers, targets, loss (and the optimiser state) stay fp32.
+    ``model_cfg["node_displacement"] = False`` zeroes the x^t - x^0 node features (the paper has
+    them; without them the model sees deformation only through the edges' x_ij^t vs x_ij^0)."""
 
     def __init__(self, model_cfg: dict, loss_on_elements: bool = True, precision: str = "fp32"):
         super().__init__()
@@ -20,10 +23,19 @@ class LearnedSimulator(nn.Module):
         self.normalizers = GraphNormalizers(feature_sizes(model_cfg["dim"]))
         self.loss_on_elements = loss_on_elements
         self.precision = check_precision(precision)
+        self.hidden_columns = [] if model_cfg.get("node_displacement", True) else \
+            list(displacement_columns(model_cfg["dim"]).items())
 
     @property
     def device(self) -> torch.device:
         return next(self.parameters()).device
+
+    def _inputs(self, batch, accumulate: bool = False) -> dict:
+        inputs = self.normalizers.inputs(batch, accumulate)
+        for key, columns in self.hidden_columns:
+            inputs[key] = inputs[key].clone()
+            inputs[key][:, columns] = 0.0
+        return inputs
 
     def _model(self, batch, inputs):
         with autocast(self.device, self.precision):
@@ -32,7 +44,7 @@ class LearnedSimulator(nn.Module):
 
     def forward(self, batch, accumulate: bool = False) -> torch.Tensor:
         """Training loss: MSE of normalised Delta x over non-kinematic V^M (and V^E)."""
-        inputs = self.normalizers.inputs(batch, accumulate)
+        inputs = self._inputs(batch, accumulate)
         if accumulate:
             self.normalizers.target_mesh.accumulate(batch.target_mesh[batch.mask_mesh])
             self.normalizers.target_elem.accumulate(batch.target_elem[batch.mask_elem])
@@ -49,5 +61,5 @@ class LearnedSimulator(nn.Module):
     @torch.no_grad()
     def predict_delta(self, batch) -> torch.Tensor:
         """Delta x of mesh nodes in data units [N, d] (on the simulator's device)."""
-        pred_mesh, _ = self._model(batch, self.normalizers.inputs(batch))
+        pred_mesh, _ = self._model(batch, self._inputs(batch))
         return self.normalizers.target_mesh.inverse(pred_mesh)
