@@ -50,3 +50,11 @@ def encode_example(features: dict[str, bytes]) -> bytes:
     entries = b"".join(_len_delim(1, _len_delim(1, k.encode()) + _len_delim(2, _len_delim(1, _len_delim(1, v))))
                        for k, v in features.items())
     return _len_delim(1, entries)
+
+
+DEEPMIND_META = {"trajectory_length": 3, "features": {  # meta.json of a small DeepMind-format plate set
+    "cells": {"type": "static", "shape": [1, -1, 4], "dtype": "int32"},
+    "mesh_pos": {"type": "static", "shape": [1, -1, 3], "dtype": "float32"},
+    "node_type": {"type": "static", "shape": [1, -1, 1], "dtype": "int32"},
+    "world_pos": {"type": "dynamic", "shape": [3, -1, 3], "dtype": "float32"},
+    "stress": {"type": "dynamic", "shape": [3, -1, 1], "dtype": "float32"}}}

@@ -12,15 +12,10 @@ from sgunet.data.formats import convert
 from sgunet.data.storage import DataError, TrajectoryStore
 from sgunet.mesh import signed_volumes
 
-from helpers import encode_example, write_tfrecord
+from helpers import DEEPMIND_META, encode_example, write_tfrecord
 
 POS = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], np.float32)
-META = {"trajectory_length": 3, "features": {
-    "cells": {"type": "static", "shape": [1, -1, 4], "dtype": "int32"},
-    "mesh_pos": {"type": "static", "shape": [1, -1, 3], "dtype": "float32"},
-    "node_type": {"type": "static", "shape": [1, -1, 1], "dtype": "int32"},
-    "world_pos": {"type": "dynamic", "shape": [3, -1, 3], "dtype": "float32"},
-    "stress": {"type": "dynamic", "shape": [3, -1, 1], "dtype": "float32"}}}
+META = DEEPMIND_META
 
 
 def deepmind_traj(steps=3):

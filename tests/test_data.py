@@ -10,7 +10,7 @@ from sgunet.data.export import export_trajectory
 from sgunet.data.generate import generate
 from sgunet.data.storage import DataError, TrajectoryStore
 
-from helpers import encode_example, write_tfrecord
+from helpers import DEEPMIND_META, encode_example, write_tfrecord
 
 
 def test_generated_fields_and_meta(plate_data):
@@ -97,12 +97,7 @@ def test_fraction_keeps_one_in_k(plate_data):
 
 
 def _deepmind_files(root, trajs):
-    meta = {"trajectory_length": 3, "features": {
-        "cells": {"type": "static", "shape": [1, -1, 4], "dtype": "int32"},
-        "mesh_pos": {"type": "static", "shape": [1, -1, 3], "dtype": "float32"},
-        "node_type": {"type": "static", "shape": [1, -1, 1], "dtype": "int32"},
-        "world_pos": {"type": "dynamic", "shape": [3, -1, 3], "dtype": "float32"},
-        "stress": {"type": "dynamic", "shape": [3, -1, 1], "dtype": "float32"}}}
+    meta = DEEPMIND_META
     (root / "meta.json").write_text(json.dumps(meta))
     records = [encode_example({k: np.ascontiguousarray(v).tobytes() for k, v in t.items()}) for t in trajs]
     write_tfrecord(root / "train.tfrecord", records)
