@@ -149,3 +149,28 @@ def test_batched_rollouts_equal_single_ones(plate_data, tmp_path):
     for a, b in zip(one["per_trajectory"], many["per_trajectory"]):
         assert a["rmse_all"] == pytest.approx(b["rmse_all"], rel=1e-4)
     assert one["summary"]["rest_rmse_all"]["mean"] == many["summary"]["rest_rmse_all"]["mean"]
+
+
+def test_time_noise_takes_normal_nodes_from_a_nearby_step(plate_data):
+    ds = TrajectoryDataset(plate_data, "train", [], 0.12, time_noise=2)
+    world = ds.trajectory(0)["world_pos"].astype(np.float64)
+    normal = ds.topology(0).node_type == 0
+    picked = set()
+    for seed in range(40):
+        x = ds.noisy_state(0, 5, seed)
+        np.testing.assert_array_equal(x[~normal], world[5][~normal])  # kinematic nodes stay at t
+        match = [t for t in range(len(world)) if np.array_equal(x[normal], world[t][normal])]
+        assert len(match) == 1 and abs(match[0] - 5) <= 2
+        picked.add(match[0])
+    assert picked == {3, 4, 5, 6, 7}
+
+
+def test_node_displacement_features_can_be_left_out(plate_data):
+    cfg = small_cfg(node_displacement=False)
+    sim = LearnedSimulator(cfg)
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
+    batch = collate([ds[5], ds[30]])
+    sim(batch, accumulate=True)
+    inputs = sim._inputs(batch)
+    assert (inputs["x_mesh"][:, 4:6] == 0).all() and (inputs["x_elem"][:, 2:4] == 0).all()
+    assert (sim.normalizers.inputs(batch)["x_mesh"][:, 4:6] != 0).any()
