@@ -23,6 +23,16 @@ def fmt(values, digits=4):
     return f"{m['mean']:.{digits}g} ± {m['std']:.2g}"
 
 
+def loss_spike(run_dir: Path) -> float:
+    """Largest logged training loss (mean over each log interval) over the running median of the
+    ten intervals before it."""
+    import csv
+
+    losses = [float(r["loss"]) for r in csv.DictReader(open(run_dir / "log.csv")) if r["loss"]]
+    ratios = [losses[i] / np.median(losses[max(0, i - 10):i]) for i in range(3, len(losses))]
+    return float(max(ratios)) if ratios else float("nan")
+
+
 def baselines(spec, split, seed):
     store = TrajectoryStore(spec["data"])
     rows = []
@@ -45,8 +55,9 @@ def main(spec_path="experiments/accuracy.yaml"):
              f"rigid follow {base['test']['follow_rmse_all']:.4g}.", "",
              "Recipes are ranked by **validation**; the test columns are reported, not used for choosing.", "",
              "| recipe | seeds | best valid RMSE | valid / rest | test RMSE (best-valid ckpt) | test / rest | "
-             "test / follow | RMSE@1 | @10 | @50 | @50 / @1 | best@1000 → best@2000 | wall s | p (test vs first) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "test / follow | RMSE@1 | @10 | @50 | @50 / @1 | best@1000 → best@2000 | max loss / running median | wall s | "
+             "p (test vs first) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     first = None
     curves_step, curves_wall, curves_err = {}, {}, {}
     for tag in tags:
@@ -65,6 +76,7 @@ def main(spec_path="experiments/accuracy.yaml"):
             f"{np.mean(test) / base['test']['rest_rmse_all']:.3f} | {np.mean(test) / base['test']['follow_rmse_all']:.3f} | "
             f"{fmt(r1, 3)} | {fmt(r10, 3)} | {fmt(r50, 3)} | {np.mean(np.array(r50) / np.array(r1)):.1f} | "
             f"{np.mean(b1000):.4g} → {np.mean(b_end):.4g} ({100 * (1 - np.mean(b_end) / np.mean(b1000)):.0f}% better) | "
+            f"{max(loss_spike(Path(spec['runs_dir']) / r['id']) for r in rs):.1f} | "
             f"{np.mean([r['wall_time_s'] for r in rs]):.0f} | {p:.3g} |")
         steps = sorted(h[0])
         curves_step[tag] = [(s, float(np.mean([hh[s] for hh in h if s in hh]))) for s in steps]
