@@ -52,3 +52,15 @@ def test_missing_data_folder_is_a_clear_error(tmp_path, capsys):
     code, _, err = run(["train", "mgn_deformable_plate", "--data", str(tmp_path), "--out", str(tmp_path / "r")],
                        capsys)
     assert code == 2 and "no meta.json" in err
+
+
+def test_unknown_config_key_is_named():
+    import pytest
+
+    from sgunet.config import load_config
+
+    with pytest.raises(ValueError, match=r"unknown config key 'train\.pushfoward'"):
+        load_config("sgunet_deformable_plate", ["train.pushfoward=1"])
+    with pytest.raises(ValueError, match=r"unknown config section 'trian'"):
+        load_config("sgunet_deformable_plate", ["trian.steps=1"])
+    assert load_config("sgunet_deformable_plate", ["train.pushforward=1"])["train"]["pushforward"] == 1

@@ -20,13 +20,44 @@ def resolve_config_path(name_or_path: str) -> Path:
     raise FileNotFoundError(f"config '{name_or_path}' not found (neither a file nor one of {CONFIG_DIR})")
 
 
+# every key a config may hold; a typo is an error that names it instead of a silently ignored setting
+KNOWN_KEYS = {
+    "name": None, "paper": {"table1_parameters", "table1_receptive_field"},
+    "data": {"scenario", "contact_radius", "contact_radius_h", "noise_std", "time_noise", "allow_discontinuous"},
+    "model": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "gunet_steps", "ratios", "processor_steps",
+              "node_displacement"},
+    "train": {"batch_size", "steps", "lr", "lr_final", "lr_warmup", "lr_schedule", "grad_clip", "loss_on_elements",
+              "valid_every", "valid_trajectories", "valid_steps", "log_every", "checkpoint_every", "seed", "fraction",
+              "precision", "device", "pushforward", "pushforward_after"},
+    "transfer": {"mapping", "l2sp", "keep_io"},
+}
+
+
+def check_keys(cfg: dict, source: str) -> None:
+    """Raise naming the first unknown section or key of ``cfg``."""
+    for section, value in cfg.items():
+        if section not in KNOWN_KEYS:
+            raise ValueError(f"{source}: unknown config section '{section}' (known: {', '.join(KNOWN_KEYS)})")
+        keys = KNOWN_KEYS[section]
+        if keys is not None:
+            if not isinstance(value, dict):
+                raise ValueError(f"{source}: config section '{section}' must be a mapping")
+            unknown = sorted(set(value) - keys)
+            if unknown:
+                raise ValueError(f"{source}: unknown config key '{section}.{unknown[0]}' "
+                                 f"(known in '{section}': {', '.join(sorted(keys))})")
+
+
 def load_config(name_or_path: str, overrides=()) -> dict:
+    """The config file (a path or a shipped name) with ``section.key=value`` overrides, checked."""
     path = resolve_config_path(name_or_path)
     cfg = yaml.safe_load(path.read_text())
     for section in ("data", "model", "train"):
         if section not in cfg:
             raise ValueError(f"{path}: missing section '{section}'")
-    return apply_overrides(cfg, overrides)
+    cfg = apply_overrides(cfg, overrides)
+    check_keys(cfg, str(path) + (" with overrides" if overrides else ""))
+    return cfg
 
 
 def apply_overrides(cfg: dict, overrides) -> dict:
