@@ -64,12 +64,13 @@ def main():
     out = {"benchmark": "train_step", "threads": torch.get_num_threads(), "device": str(device), "rows": []}
     if device.type == "cuda":
         out["card"] = torch.cuda.get_device_name(device)
-    cases = [("deformable_plate", 16, {}, ("sgunet_deformable_plate", "mgn_deformable_plate")),
-             ("deforming_plate", 2, {"target_vertices": args.vertices_3d},
+    # short paths with the per-step motion of the full ones (the continuity rule refuses big steps)
+    cases = [("deformable_plate", 16, 10, {}, ("sgunet_deformable_plate", "mgn_deformable_plate")),
+             ("deforming_plate", 2, 2, {"target_vertices": args.vertices_3d, "path_fraction": 0.02},
               ("sgunet_deforming_plate", "mgn_deforming_plate"))]
-    for scenario, batch_size, options, names in cases:
+    for scenario, batch_size, steps, options, names in cases:
         data = tempfile.mkdtemp()
-        generate(scenario, data, {"train": batch_size}, seed=0, steps=2, options=options, progress=False)
+        generate(scenario, data, {"train": batch_size}, seed=0, steps=steps, options=options, progress=False)
         for name in names:
             cfg = load_config(name)
             ds = dataset_for(cfg, data, "train")

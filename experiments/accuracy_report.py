@@ -46,7 +46,7 @@ def main(spec_path="experiments/accuracy.yaml"):
     spec = load_spec(spec_path)
     out = Path(spec["out"])
     runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
-    tags = list(dict.fromkeys(r["tag"] for r in runs))
+    tags = [g["tag"] for g in spec["grid"] if any(r["tag"] == g["tag"] for r in runs)]  # spec order: old first
     base = {split: baselines(spec, split, 0) for split in ("valid", "test")}
     lines = ["# Accuracy study (issue 13)", "", spec["description"].strip(), "",
              f"Regenerate: `{spec['command']}` then `python experiments/accuracy_report.py`.", "",
@@ -56,7 +56,7 @@ def main(spec_path="experiments/accuracy.yaml"):
              "Recipes are ranked by **validation**; the test columns are reported, not used for choosing.", "",
              "| recipe | seeds | best valid RMSE | valid / rest | test RMSE (best-valid ckpt) | test / rest | "
              "test / follow | RMSE@1 | @10 | @50 | @50 / @1 | best@1000 → best@2000 | max loss / running median | wall s | "
-             "p (test vs first) |",
+             "p (test vs old) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     first = None
     curves_step, curves_wall, curves_err = {}, {}, {}

@@ -111,6 +111,99 @@ def pushforward_batch(simulator, dataset: TrajectoryDataset, items: list, unroll
     return collate([dataset.sample_at(k, x, t) for (k, t), x in zip(located, states)])
 
 
+def _resolved(cfg: dict, steps, seed, fraction: int, precision) -> dict:
+    """The config this run records: steps, seed, fraction and precision filled in."""
+    tc = cfg["train"]
+    return {**cfg, "train": {**tc, "steps": int(steps if steps is not None else tc["steps"]),
+                             "seed": int(seed if seed is not None else tc.get("seed", 0)), "fraction": fraction,
+                             "precision": precision or tc.get("precision", "fp32")}}
+
+
+class _Optimisation:
+    """Simulator, optimiser, LR schedule and optional regulariser of one run, with the best
+    validation score and history: one optimiser step, checkpoints and their restoring."""
+
+    def __init__(self, cfg: dict, prepare, device: torch.device):
+        tc = cfg["train"]
+        self.cfg = cfg
+        torch.manual_seed(tc["seed"])
+        self.simulator = LearnedSimulator(cfg["model"], tc.get("loss_on_elements", True), tc["precision"])
+        self.regularizer, self.report = prepare(self.simulator) if prepare is not None else (None, None)
+        self.simulator.to(device)
+        if self.regularizer is not None:
+            self.regularizer.to(device)
+        self.optimizer = torch.optim.Adam(self.simulator.parameters(), lr=tc["lr"])
+        self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, _lr_lambda(tc, tc["steps"]))
+        self.grad_clip = tc.get("grad_clip", 1.0)
+        self.start, self.best, self.history = 0, float("inf"), []
+
+    def step(self, model, batch: GraphBatch) -> float:
+        """One Adam step on ``batch`` (``model``: the simulator or its DDP wrapper); the data loss."""
+        self.simulator.train()
+        loss = model(batch, accumulate=True)
+        total = loss + (self.regularizer(self.simulator.model) if self.regularizer is not None else 0.0)
+        self.optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        torch.nn.utils.clip_grad_norm_(self.simulator.parameters(), self.grad_clip)
+        self.optimizer.step()
+        self.scheduler.step()
+        return loss.item()
+
+    def checkpoint(self, path: Path, step: int) -> None:
+        state = {"config": self.cfg, "model": self.simulator.state_dict(), "optimizer": self.optimizer.state_dict(),
+                 "scheduler": self.scheduler.state_dict(), "step": step, "best_valid": self.best,
+                 "history": json.dumps(self.history)}
+        if self.regularizer is not None:
+            state["regularizer"] = self.regularizer.state_dict()
+        save_checkpoint(path, state)
+
+    def restore(self, path: Path) -> None:
+        """Continue from ``path`` exactly where it stopped (same model config required)."""
+        state = load_checkpoint(path)
+        if state["config"]["model"] != self.cfg["model"]:
+            raise ValueError(f"{path}: was trained with model config {state['config']['model']}, "
+                             f"not {self.cfg['model']}")
+        check_compatible(self.simulator, state["model"], str(path))
+        self.simulator.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scheduler.load_state_dict(state["scheduler"])
+        if self.regularizer is not None and "regularizer" in state:
+            self.regularizer.load_state_dict(state["regularizer"])
+        self.start, self.best = int(state["step"]), float(state["best_valid"])
+        self.history = json.loads(state["history"])
+
+
+class _RunLog:
+    """``log.csv`` (step, loss, lr, steps/s, validation RMSE) and, without a progress bar, a readable
+    log line per interval (demo workers, experiment grids)."""
+
+    def __init__(self, out: Path, steps: int, lines: bool):
+        self.path, self.name, self.steps, self.lines = out / "log.csv", out.name, steps, lines
+        self.losses, self.t_last = [], time.perf_counter()
+
+    def _row(self, row) -> None:
+        new = not self.path.exists()
+        with open(self.path, "a", newline="") as f:
+            w = csv.writer(f)
+            if new:
+                w.writerow(["step", "loss", "lr", "steps_per_s", "valid_rmse"])
+            w.writerow(row)
+
+    def interval(self, step: int, lr: float, bar) -> None:
+        rate = len(self.losses) / (time.perf_counter() - self.t_last)
+        loss = float(np.mean(self.losses))
+        bar.set_postfix(loss=f"{loss:.4g}", steps_per_s=f"{rate:.2f}")
+        self._row([step, loss, lr, rate, ""])
+        if self.lines:
+            log.info("%s step %d/%d loss %.4g, %.2f steps/s, about %.0f s left", self.name, step, self.steps, loss,
+                     rate, (self.steps - step) / max(rate, 1e-9))
+        self.losses, self.t_last = [], time.perf_counter()
+
+    def validation(self, step: int, rmse: float) -> None:
+        log.info("%s step %d: validation rollout RMSE %.4g", self.name, step, rmse)
+        self._row([step, "", "", "", rmse])
+
+
 def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | None = None, fraction: int = 1,
           resume: bool = False, prepare=None, progress: bool = True, splits: dict | None = None,
           device: str | None = None, precision: str | None = None) -> dict:
@@ -122,124 +215,68 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
     ``device`` (auto|cpu|cuda[:k]) and ``precision`` (fp32|bf16) override ``train.device`` /
     ``train.precision`` of the config.
     """
+    from tqdm import tqdm
+
     splits = splits or {}
-    tc = cfg["train"]
-    steps = int(steps if steps is not None else tc["steps"])
-    seed = int(seed if seed is not None else tc.get("seed", 0))
-    precision = precision or tc.get("precision", "fp32")
-    cfg = {**cfg, "train": {**tc, "steps": steps, "seed": seed, "fraction": fraction, "precision": precision}}
-    tc = cfg["train"]
+    cfg = _resolved(cfg, steps, seed, fraction, precision)
+    tc, dc = cfg["train"], cfg["data"]
+    steps, seed = tc["steps"], tc["seed"]
     out = Path(out_dir)
     run_device = _run_device(device or tc.get("device", "auto"))
     rank, world = _distributed(run_device)
     if rank == 0:
         out.mkdir(parents=True, exist_ok=True)
-    torch.manual_seed(seed)
-    simulator = LearnedSimulator(cfg["model"], tc.get("loss_on_elements", True), precision)
-    regularizer, report = prepare(simulator) if prepare is not None else (None, None)
-    simulator.to(run_device)
-    if regularizer is not None:
-        regularizer.to(run_device)
-    optimizer = torch.optim.Adam(simulator.parameters(), lr=tc["lr"])
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _lr_lambda(tc, steps))
-    dc = cfg["data"]
-    ratios = ratios_of(cfg["model"])
+    run = _Optimisation(cfg, prepare, run_device)
     train_set = dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0),
                             time_noise=dc.get("time_noise", 0), fraction=fraction, seed=seed,
                             items=splits.get("train"))
     valid_set = dataset_for(cfg, data_dir, "valid", items=splits.get("valid"))
-    start, best, history = 0, float("inf"), []
-    last_path = out / "last.pt"
-    if resume and last_path.exists():
-        state = load_checkpoint(last_path)
-        if state["config"]["model"] != cfg["model"]:
-            raise ValueError(f"{last_path}: was trained with model config {state['config']['model']}, not {cfg['model']}")
-        check_compatible(simulator, state["model"], str(last_path))
-        simulator.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        if regularizer is not None and "regularizer" in state:
-            regularizer.load_state_dict(state["regularizer"])
-        start, best, history = int(state["step"]), float(state["best_valid"]), json.loads(state["history"])
-        log.info("resumed %s at step %d", out, start)
-    model = simulator
+    if resume and (out / "last.pt").exists():
+        run.restore(out / "last.pt")
+        log.info("resumed %s at step %d", out, run.start)
+    model = run.simulator
     if world > 1:
         model = torch.nn.parallel.DistributedDataParallel(
-            simulator, device_ids=[run_device.index] if run_device.type == "cuda" else None)
-
-    def checkpoint(path, step):
-        state = {"config": cfg, "model": simulator.state_dict(), "optimizer": optimizer.state_dict(),
-                 "scheduler": scheduler.state_dict(), "step": step, "best_valid": best,
-                 "history": json.dumps(history)}
-        if regularizer is not None:
-            state["regularizer"] = regularizer.state_dict()
-        save_checkpoint(path, state)
-
-    sampler = StepBatchSampler(len(train_set), tc["batch_size"], seed, start, steps, rank)
+            run.simulator, device_ids=[run_device.index] if run_device.type == "cuda" else None)
     unroll = int(tc.get("pushforward", 0))
-    log_path = out / "log.csv"
     # wall time counts across resumes, so validation can be plotted against training time
-    t_start = time.perf_counter() - (history[-1].get("wall_s", 0.0) if history else 0.0)
-    t_last, losses = time.perf_counter(), []
-    from tqdm import tqdm
-
-    bar = tqdm(total=steps, initial=start, desc=f"train {cfg.get('name', '')}", disable=not progress or rank != 0)
-    step = start
-    for items in sampler:
+    t_start = time.perf_counter() - (run.history[-1].get("wall_s", 0.0) if run.history else 0.0)
+    runlog = _RunLog(out, steps, lines=not progress)
+    bar = tqdm(total=steps, initial=run.start, desc=f"train {cfg.get('name', '')}", disable=not progress or rank != 0)
+    step = run.start
+    for items in StepBatchSampler(len(train_set), tc["batch_size"], seed, run.start, steps, rank):
         if unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
-            batch = pushforward_batch(simulator, train_set, items, unroll)
+            batch = pushforward_batch(run.simulator, train_set, items, unroll)
         else:
             batch = collate([train_set[item] for item in items])
         if run_device.type == "cuda":
             batch = batch.pin_memory().to(run_device, non_blocking=True)
-        simulator.train()
-        loss = model(batch, accumulate=True)
-        total = loss + (regularizer(simulator.model) if regularizer is not None else 0.0)
-        optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        torch.nn.utils.clip_grad_norm_(simulator.parameters(), tc.get("grad_clip", 1.0))
-        optimizer.step()
-        scheduler.step()
+        runlog.losses.append(run.step(model, batch))
         step += 1
-        losses.append(loss.item())
         bar.update(1)
         if rank != 0:
             continue
         if step % tc.get("log_every", 50) == 0 or step == steps:
-            rate = len(losses) / (time.perf_counter() - t_last)
-            bar.set_postfix(loss=f"{np.mean(losses):.4g}", steps_per_s=f"{rate:.2f}")
-            new = not log_path.exists()
-            with open(log_path, "a", newline="") as f:
-                w = csv.writer(f)
-                if new:
-                    w.writerow(["step", "loss", "lr", "steps_per_s", "valid_rmse"])
-                w.writerow([step, np.mean(losses), scheduler.get_last_lr()[0], rate, ""])
-            if not progress:  # no bar: a readable line per log interval (demo workers, experiment grids)
-                log.info("%s step %d/%d loss %.4g, %.2f steps/s, about %.0f s left", out.name, step, steps,
-                         np.mean(losses), rate, (steps - step) / max(rate, 1e-9))
-            losses, t_last = [], time.perf_counter()
+            runlog.interval(step, run.scheduler.get_last_lr()[0], bar)
         if step % tc.get("valid_every", 1000) == 0 or step == steps:
-            rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10),
-                            tc.get("valid_steps"))
-            history.append({"step": step, "valid_rmse": rmse, "wall_s": time.perf_counter() - t_start})
-            log.info("%s step %d: validation rollout RMSE %.4g", out.name, step, rmse)
-            with open(log_path, "a", newline="") as f:
-                csv.writer(f).writerow([step, "", "", "", rmse])
-            if rmse < best:
-                best = rmse
-                checkpoint(out / "best.pt", step)
+            rmse = validate(run.simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
+            run.history.append({"step": step, "valid_rmse": rmse, "wall_s": time.perf_counter() - t_start})
+            runlog.validation(step, rmse)
+            if rmse < run.best:
+                run.best = rmse
+                run.checkpoint(out / "best.pt", step)
         if step % tc.get("checkpoint_every", 500) == 0 or step == steps:
-            checkpoint(last_path, step)
+            run.checkpoint(out / "last.pt", step)
     bar.close()
     summary = {"config": cfg, "seed": seed, "fraction": fraction, "steps": steps,
                "train_trajectories": len(train_set.items), "valid_trajectories": len(valid_set.items),
                "train_items": train_set.items, "valid_items": valid_set.items,
-               "wall_time_s": time.perf_counter() - t_start, "best_valid_rmse": best, "history": history,
+               "wall_time_s": time.perf_counter() - t_start, "best_valid_rmse": run.best, "history": run.history,
                "world_size": world}
     if world > 1:
-        summary["ddp_replicas_identical"] = _replicas_identical(simulator)
-    if report is not None:
-        summary["transfer"] = report
+        summary["ddp_replicas_identical"] = _replicas_identical(run.simulator)
+    if run.report is not None:
+        summary["transfer"] = run.report
     if rank == 0:
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
