@@ -28,3 +28,6 @@ grid:
                  data.noise_std=0.0003, model.node_displacement=false]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: pf1,
      overrides: [train.pushforward=1, train.pushforward_after=250]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: tn2nodisp,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, data.time_noise=2]}
