@@ -175,3 +175,16 @@ def test_reshuffled_splits_keep_sizes(plate_data):
     assert {k: len(v) for k, v in a.items()} == {"train": 6, "valid": 2, "test": 2}
     assert sorted(sum(a.values(), [])) == sorted(sum(same.values(), []))
     assert a != b
+
+
+def test_dataset_cache_is_bounded_by_bytes(plate_data):
+    one = TrajectoryStore(plate_data).load("train", 0)
+    size = sum(v.nbytes for v in one.values() if isinstance(v, np.ndarray))
+    ds = TrajectoryDataset(plate_data, "train", [], 0.1, cache_mb=2.5 * size / 2 ** 20)
+    for k in range(6):
+        ds.trajectory(k)
+        assert len(ds._traj) <= 3 and ds._cached_bytes <= ds.cache_bytes + size
+    kept = list(ds._traj)
+    assert 2 <= len(kept) <= 3 and kept == list(range(6 - len(kept), 6))  # least recently used dropped first
+    np.testing.assert_array_equal(ds.trajectory(0)["world_pos"], one["world_pos"])  # reloaded on demand
+    assert len(ds._topo) == 6

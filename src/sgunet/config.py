@@ -23,7 +23,8 @@ def resolve_config_path(name_or_path: str) -> Path:
 # every key a config may hold; a typo is an error that names it instead of a silently ignored setting
 KNOWN_KEYS = {
     "name": None, "paper": {"table1_parameters", "table1_receptive_field"},
-    "data": {"scenario", "contact_radius", "contact_radius_h", "noise_std", "time_noise", "allow_discontinuous"},
+    "data": {"scenario", "contact_radius", "contact_radius_h", "noise_std", "time_noise", "allow_discontinuous",
+             "cache_mb"},
     "model": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "gunet_steps", "ratios", "processor_steps",
               "node_displacement"},
     "train": {"batch_size", "steps", "lr", "lr_final", "lr_warmup", "lr_schedule", "grad_clip", "loss_on_elements",

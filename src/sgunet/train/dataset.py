@@ -2,6 +2,8 @@
 pooling hierarchy built once per trajectory and cached (learning side: it builds graphs)."""
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 import torch
 
@@ -9,6 +11,10 @@ from ..data.splits import select_fraction
 from ..data.storage import DataError, TrajectoryStore
 from ..graph.hetero import KINEMATIC_TYPES, build_topology, build_sample
 from ..mesh import mean_edge_length
+
+
+def _nbytes(traj: dict) -> int:
+    return sum(v.nbytes for v in traj.values() if isinstance(v, np.ndarray))
 
 
 class TrajectoryDataset(torch.utils.data.Dataset):
@@ -24,6 +30,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             nearby step t' in [t - K, t + K] (kinematic nodes stay at t) before the Gaussian noise: an
             equilibrium state that lags behind or runs ahead of the obstacle, the kind of smooth, large
             error a rollout accumulates; the target x^{t+1} - input teaches the model to catch up.
+        cache_mb: loaded trajectories are kept up to this many MB (least recently used dropped first;
+            the static topology of every trajectory stays: it is small and costly to rebuild).
         fraction: keep 1/fraction of the trajectories (seeded).
         items: explicit ``[(split, position), ...]`` instead of all of ``split`` (reshuffled splits).
         allow_discontinuous: accept trajectories that jump between equilibrium branches (see
@@ -32,7 +40,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
-                 contact_radius_h: float | None = None, time_noise: int = 0):
+                 contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -43,8 +51,9 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
         self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
         self.time_noise = int(time_noise)
-        self._radius = {}
-        self._traj, self._topo = {}, {}
+        self._radius, self._topo = {}, {}
+        self._traj: OrderedDict[int, dict] = OrderedDict()
+        self.cache_bytes, self._cached_bytes = int(cache_mb * 2 ** 20), 0
         entries = {sp: self.store.split_entries(sp) for sp in {sp for sp, _ in self.items}}
         self.steps = [entries[sp][p]["num_steps"] - 1 for sp, p in self.items]
         self.offsets = np.concatenate([[0], np.cumsum(self.steps)])
@@ -53,25 +62,35 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         return int(self.offsets[-1])
 
     def trajectory(self, k: int) -> dict:
-        """The k-th kept trajectory (arrays, cached) and its topology."""
-        if k not in self._traj:
-            split, position = self.items[k]
-            traj = self.store.load(split, position, self.allow_discontinuous)
+        """The k-th kept trajectory (arrays; cached up to ``cache_mb``)."""
+        if k in self._traj:
+            self._traj.move_to_end(k)
+            return self._traj[k]
+        split, position = self.items[k]
+        traj = self.store.load(split, position, self.allow_discontinuous)
+        if k not in self._topo:
             source = f"{self.store.root}/{split}[{position}]"
             self._topo[k] = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"),
                                            traj.get("lame"), self.ratios, source=source)
-            self._traj[k] = traj
             self._radius[k] = (self.contact_radius if self.contact_radius_h is None else
                                self.contact_radius_h * mean_edge_length(traj["mesh_pos"], traj["cells"]))
-        return self._traj[k]
+        self._traj[k] = traj
+        self._cached_bytes += _nbytes(traj)
+        while self._cached_bytes > self.cache_bytes and len(self._traj) > 1:
+            _, dropped = self._traj.popitem(last=False)
+            self._cached_bytes -= _nbytes(dropped)
+        return traj
 
     def radius(self, k: int) -> float:
         """Contact radius of trajectory k (absolute, or ``contact_radius_h`` x its mean edge length)."""
-        self.trajectory(k)
+        if k not in self._radius:
+            self.trajectory(k)
         return self._radius[k]
 
     def topology(self, k: int):
-        self.trajectory(k)
+        """Static edge sets and pooling hierarchy of trajectory k (built once)."""
+        if k not in self._topo:
+            self.trajectory(k)
         return self._topo[k]
 
     def locate(self, index: int) -> tuple[int, int]:

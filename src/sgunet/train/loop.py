@@ -32,6 +32,7 @@ def dataset_for(cfg: dict, data_dir, split: str, **kwargs) -> TrajectoryDataset:
     contact radius, continuity rule); ``kwargs`` go to :class:`TrajectoryDataset`."""
     dc = cfg["data"]
     kwargs.setdefault("allow_discontinuous", bool(dc.get("allow_discontinuous", False)))
+    kwargs.setdefault("cache_mb", float(dc.get("cache_mb", 4096)))
     return TrajectoryDataset(data_dir, split, ratios_of(cfg["model"]), dc["contact_radius"],
                              contact_radius_h=dc.get("contact_radius_h"), **kwargs)
 
