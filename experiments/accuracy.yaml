@@ -11,8 +11,10 @@ out: results/accuracy
 runs_dir: runs/accuracy
 reshuffle: false
 steps: 2000
+# the first recipe ("old") in full, so that the rows stay what they were when the configs' defaults change
 overrides: [train.batch_size=8, train.valid_every=250, train.valid_trajectories=20, train.checkpoint_every=250,
-            train.log_every=50, train.lr=3.0e-4, train.lr_final=3.0e-5]
+            train.log_every=50, train.lr=3.0e-4, train.lr_final=3.0e-5, train.lr_warmup=0,
+            train.lr_schedule=exponential, data.noise_std=0.001, model.node_displacement=true]
 evaluate: [valid, test]
 models: {sgunet: sgunet_deformable_plate}
 grid:

@@ -120,7 +120,7 @@ def test_overfits_two_trajectories(tmp_path):
     cfg = load_config("sgunet_deformable_plate", [
         "model.latent=32", "train.batch_size=4", "train.lr=1e-3", "train.lr_final=1e-5", "train.lr_warmup=50",
         "train.lr_schedule=cosine", "train.valid_every=100", "train.valid_trajectories=1", "train.log_every=50",
-        "train.checkpoint_every=1000", "data.noise_std=0.0003"])
+        "train.checkpoint_every=1000", "data.noise_std=0.0003", "model.node_displacement=false"])
     train(cfg, data, tmp_path / "r", steps=600, seed=0, progress=False, device="cpu")
     res = evaluate_run(tmp_path / "r", data, "train", "last", limit=1, device="cpu")
     assert res["summary"]["rmse_vs_rest"]["mean"] <= 0.2, res["summary"]["rmse_vs_rest"]

@@ -12,8 +12,8 @@ log = logging.getLogger(__name__)
 DEMO_SPLITS = {"train": 32, "valid": 4, "test": 6}
 DEMO_STEPS = 1500
 MODELS = ("sgunet_deformable_plate", "mgn_deformable_plate")
-OVERRIDES = ["train.batch_size=8", "train.valid_every=250", "train.valid_trajectories=4", "train.log_every=50",
-             "train.checkpoint_every=250", "train.lr=3e-4", "train.lr_final=3e-5"]
+OVERRIDES = ["train.valid_every=250", "train.valid_trajectories=4", "train.log_every=50",
+             "train.checkpoint_every=250"]  # the configs' training recipe otherwise
 
 
 def _train_one(args):

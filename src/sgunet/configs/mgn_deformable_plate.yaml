@@ -6,7 +6,7 @@ paper:
 data:
   scenario: deformable_plate
   contact_radius: 0.12
-  noise_std: 0.001
+  noise_std: 0.0003
 model:
   type: mgn
   encoder_steps: 2
@@ -14,11 +14,15 @@ model:
   dim: 2
   latent: 64
   hidden_layers: 2
+  node_displacement: false  # issue 13: the x^t - x^0 node features made rollouts feed their own error
 train:
-  batch_size: 16
+  batch_size: 8
   steps: 20000
-  lr: 0.0001
-  lr_final: 1.0e-06
+  # recipe chosen on the validation split: results/accuracy/report.md (row lr1e3nodisp)
+  lr: 0.001
+  lr_final: 1.0e-05
+  lr_warmup: 100
+  lr_schedule: cosine
   grad_clip: 1.0
   loss_on_elements: true
   valid_every: 1000
