@@ -64,3 +64,16 @@ def test_unknown_config_key_is_named():
     with pytest.raises(ValueError, match=r"unknown config section 'trian'"):
         load_config("sgunet_deformable_plate", ["trian.steps=1"])
     assert load_config("sgunet_deformable_plate", ["train.pushforward=1"])["train"]["pushforward"] == 1
+
+
+def test_overrides_may_follow_the_options(plate_data, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "sgunet", "train", "sgunet_deformable_plate", "--data", str(plate_data),
+                        "--out", str(tmp_path / "r"), "--steps", "2", "--device", "cpu", "model.latent=8",
+                        "train.valid_every=100"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["config"]["model"]["latent"] == 8 and summary["config"]["train"]["valid_every"] == 100

@@ -309,7 +309,13 @@ def _add_engine_options(s, precision: bool = True) -> None:
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    # section.key=value overrides may also follow the options (argparse takes them only before)
+    if extra and hasattr(args, "override") and all("=" in e and not e.startswith("-") for e in extra):
+        args.override = list(args.override or []) + extra
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if not logging.getLogger().handlers:
         _setup_logging()
     try:
