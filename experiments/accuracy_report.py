@@ -13,6 +13,7 @@ import numpy as np
 from scipy import stats
 
 from sgunet.data.storage import TrajectoryStore
+from sgunet.mesh import OBSTACLE
 from sgunet.experiment import experiment_splits, load_spec
 from sgunet.train.metrics import baseline_rmse, mean_std
 from sgunet.viz.render import validation_curves
@@ -38,7 +39,7 @@ def baselines(spec, split, seed):
     rows = []
     for sp, pos in experiment_splits(spec, seed)[split][: spec.get("evaluate_limit")]:
         traj = store.load(sp, pos)
-        rows.append(baseline_rmse(traj, traj["node_type"] != 1, len(traj["world_pos"])))
+        rows.append(baseline_rmse(traj, traj["node_type"] != OBSTACLE, len(traj["world_pos"])))
     return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
 
 

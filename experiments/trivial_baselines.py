@@ -1,5 +1,6 @@
 """Test RMSE of two predictors that learn nothing, on exactly the test trajectories an experiment scores
-(each seed's reshuffled test split, first ``evaluate_limit``), to tell what a learned model's RMSE means:
+(each seed's reshuffled test split, first ``evaluate_limit``), to tell what a learned model's RMSE means
+(``sgunet.train.metrics.trivial_predictions``, the same that ``sgunet evaluate`` reports):
 
 - ``rest``: every node stays at its rest position;
 - ``follow``: every free node moves rigidly with the obstacle's mean displacement.
@@ -8,22 +9,10 @@ Usage: python experiments/trivial_baselines.py SPEC > results/<name>/trivial_bas
 import json
 import sys
 
-import numpy as np
-
 from sgunet.data.storage import TrajectoryStore
 from sgunet.experiment import experiment_splits, load_spec, run_list
-from sgunet.train.metrics import mean_std, rollout_rmse
-
-OBSTACLE, NORMAL = 1, 0
-
-
-def predictions(traj: dict, truth: np.ndarray) -> dict:
-    rest = np.broadcast_to(traj["mesh_pos"], truth.shape).astype(np.float64)
-    obstacle = traj["node_type"] == OBSTACLE
-    shift = (truth[:, obstacle] - truth[:1, obstacle]).mean(axis=1)  # [T, d]
-    follow = truth.copy()
-    follow[:, traj["node_type"] == NORMAL] = truth[:1, traj["node_type"] == NORMAL] + shift[:, None]
-    return {"rest": rest, "follow": follow}
+from sgunet.mesh import OBSTACLE
+from sgunet.train.metrics import baseline_rmse, mean_std
 
 
 def main(spec_path: str) -> dict:
@@ -36,9 +25,9 @@ def main(spec_path: str) -> dict:
         per = {"rest": [], "follow": []}
         for split, position in items[: spec.get("evaluate_limit")]:
             traj = store.load(split, position)
-            truth = traj["world_pos"].astype(np.float64)
-            for name, pred in predictions(traj, truth).items():
-                per[name].append(rollout_rmse(pred, truth, traj["node_type"] != OBSTACLE)["rmse_all"])
+            rmse = baseline_rmse(traj, traj["node_type"] != OBSTACLE, len(traj["world_pos"]))
+            for name in per:
+                per[name].append(rmse[f"{name}_rmse_all"])
         scores[seed] = {name: mean_std(v) for name, v in per.items()}
     over_seeds = {name: mean_std(scores[s][name]["mean"] for s in seeds) for name in ("rest", "follow")}
     return {"spec": spec_path, "data": spec["data"], "per_seed": scores, "mean_over_seeds": over_seeds}

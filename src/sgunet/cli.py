@@ -147,7 +147,7 @@ def cmd_render(args):
 
     from .data.export import export_trajectory
     from .data.storage import TrajectoryStore
-    from .graph.hetero import OBSTACLE
+    from .mesh import OBSTACLE
     from .train.evaluate import evaluate_run
     from .train.metrics import step_errors, trivial_predictions
     from .viz.render import animate, compare_frames, validation_curves

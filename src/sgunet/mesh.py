@@ -7,6 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 
+NORMAL, OBSTACLE, CLAMPED = 0, 1, 3  # MeshGraphNets node-type codes (obstacle: prescribed motion)
+
+
 class MeshError(ValueError):
     """A mesh that cannot be used; the message names the source, the field and the problem."""
 

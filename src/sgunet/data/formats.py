@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..mesh import orient_cells
+from ..mesh import OBSTACLE, orient_cells
 from .storage import DataError, TrajectoryStore
 
 # ------------------------------------------------------------------ CRC32C (Castagnoli)
@@ -195,7 +195,7 @@ def deepmind_to_trajectory(raw: dict) -> dict:
         traj["stress_node"] = node_stress
         traj["stress"] = node_stress[:, traj["cells"]].mean(axis=2)
     # bodies: cells whose vertices are all obstacle nodes form body 1 (the actuator)
-    obstacle = (traj["node_type"] == 1)[traj["cells"]].all(axis=1)
+    obstacle = (traj["node_type"] == OBSTACLE)[traj["cells"]].all(axis=1)
     traj["body"] = obstacle.astype(np.int32)
     traj["lame"] = np.zeros((len(traj["cells"]), 2), np.float32)  # not in the data (paper: set to zero)
     traj["attrs"] = {"source": "deepmind"}

@@ -79,9 +79,9 @@ def largest_step_jump(traj: dict) -> tuple[float, int, int]:
     """``(jump, step, node)``: the largest per-step motion of a normal (deformable, free) node in
     units of the mean rest edge length of the cells that hold normal nodes; ``step`` t is the move
     from frame t to t+1."""
-    from ..mesh import mean_edge_length
+    from ..mesh import NORMAL, mean_edge_length
 
-    normal = np.asarray(traj["node_type"]) == 0
+    normal = np.asarray(traj["node_type"]) == NORMAL
     world = np.asarray(traj["world_pos"], np.float64)
     if not normal.any() or len(world) < 2:
         return 0.0, 0, 0

@@ -11,13 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh import mean_edge_length
+from ..mesh import CLAMPED, NORMAL, OBSTACLE, mean_edge_length
 from . import geometry
 from .contact import Capsule, DirichletSpring, IPCContact, RigidObstacle
 from .elasticity import NeoHookean, lame_from_young
 from .solver import QuasiStaticSolver
 
-NORMAL, OBSTACLE, CLAMPED = 0, 1, 3  # MeshGraphNets node-type codes
 
 
 @dataclass

@@ -18,11 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..mesh import MeshError, cell_adjacency, cell_edges, validate_mesh
+from ..mesh import CLAMPED, OBSTACLE, MeshError, cell_adjacency, cell_edges, validate_mesh
 from .pooling import build_hierarchy, pooled_levels
 
 NUM_NODE_TYPES = 4  # MeshGraphNets codes used here: 0 normal, 1 obstacle/actuator, 3 clamped
-NORMAL, OBSTACLE, CLAMPED = 0, 1, 3
 KINEMATIC_TYPES = (OBSTACLE, CLAMPED)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..graph.hetero import NORMAL, OBSTACLE
+from ..mesh import NORMAL, OBSTACLE
 
 HORIZONS = (1, 10, 50)
 

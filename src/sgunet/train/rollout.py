@@ -7,7 +7,8 @@ import numpy as np
 import torch
 
 from ..graph.batch import collate
-from ..graph.hetero import KINEMATIC_TYPES, OBSTACLE, MeshTopology, build_sample
+from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_sample
+from ..mesh import OBSTACLE
 from .metrics import baseline_rmse, rollout_rmse, step_errors
 
 
