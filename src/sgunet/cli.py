@@ -101,10 +101,12 @@ def _train_common(args, prepare=None):
     summary = train(cfg, args.data, out, steps=args.steps, seed=args.seed, fraction=args.fraction,
                     resume=args.resume, prepare=prepare, device=args.device, precision=args.precision)
     print(json.dumps({k: summary[k] for k in ("best_valid_rmse", "steps", "wall_time_s", "train_trajectories")}, indent=2))
+    return summary
 
 
 def cmd_train(args):
     _train_common(args)
+    return 0
 
 
 def cmd_finetune(args):
@@ -122,10 +124,8 @@ def cmd_finetune(args):
         _, report = prepare(LearnedSimulator(cfg["model"]))
         print(format_report(report["tensors"]))
         return
-    _train_common(args, prepare)
-    out = Path(args.out)
-    summary = json.loads((out / "summary.json").read_text())
-    (out / "transfer_report.txt").write_text(format_report(summary["transfer"]["tensors"]) + "\n")
+    summary = _train_common(args, prepare)
+    (Path(args.out) / "transfer_report.txt").write_text(format_report(summary["transfer"]["tensors"]) + "\n")
 
 
 # ------------------------------------------------------------------ evaluation

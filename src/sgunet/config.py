@@ -9,15 +9,20 @@ import yaml
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"  # package data: the same in a checkout and a wheel
 
 
-def resolve_config_path(name_or_path: str) -> Path:
-    """A path, or the name of a shipped config (``sgunet_deformable_plate``)."""
+def resolve_named(name_or_path: str, folder: Path, suffix: str, what: str) -> Path:
+    """A path, or the name of a file shipped in ``folder`` (with or without ``suffix``)."""
     p = Path(name_or_path)
     if p.exists():
         return p
-    for candidate in (CONFIG_DIR / name_or_path, CONFIG_DIR / f"{name_or_path}.yaml"):
+    for candidate in (folder / name_or_path, folder / f"{name_or_path}{suffix}"):
         if candidate.exists():
             return candidate
-    raise FileNotFoundError(f"config '{name_or_path}' not found (neither a file nor one of {CONFIG_DIR})")
+    raise FileNotFoundError(f"{what} '{name_or_path}' is neither a file nor shipped in {folder}")
+
+
+def resolve_config_path(name_or_path: str) -> Path:
+    """A path, or the name of a shipped config (``sgunet_deformable_plate``)."""
+    return resolve_named(name_or_path, CONFIG_DIR, ".yaml", "config")
 
 
 # every key a config may hold; a typo is an error that names it instead of a silently ignored setting

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..config import resolve_named
 from ..transfer.mapping import transfer_weights
 from ..transfer.regularization import L2SP
 from .checkpoint import load_checkpoint
@@ -12,13 +13,7 @@ PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
 
 def resolve_pretrained(name_or_path: str) -> Path:
     """A checkpoint path, or the name of a checkpoint shipped in ``sgunet/pretrained``."""
-    p = Path(name_or_path)
-    if p.exists():
-        return p
-    shipped = PRETRAINED_DIR / f"{name_or_path}.pt"
-    if shipped.exists():
-        return shipped
-    raise FileNotFoundError(f"pre-trained checkpoint '{name_or_path}' is neither a file nor shipped in {PRETRAINED_DIR}")
+    return resolve_named(name_or_path, PRETRAINED_DIR, ".pt", "pre-trained checkpoint")
 
 
 def model_state(checkpoint: dict) -> dict:
