@@ -16,32 +16,16 @@ import pickle
 import struct
 from pathlib import Path
 
+import google_crc32c
 import numpy as np
 
 from ..mesh import OBSTACLE, orient_cells
 from .storage import DataError, TrajectoryStore
 
 # ------------------------------------------------------------------ CRC32C (Castagnoli)
-_POLY = 0x82F63B78
-_TABLE = []
-for _i in range(256):
-    _c = _i
-    for _ in range(8):
-        _c = (_c >> 1) ^ _POLY if _c & 1 else _c >> 1
-    _TABLE.append(_c)
-
-
 def crc32c(data: bytes) -> int:
-    try:  # C implementation when installed (pip install google-crc32c): ~1000x faster
-        import google_crc32c
-        return int(google_crc32c.value(bytes(data)))
-    except ImportError:
-        pass
-    crc = 0xFFFFFFFF
-    table = _TABLE
-    for b in data:
-        crc = table[(crc ^ b) & 0xFF] ^ (crc >> 8)
-    return crc ^ 0xFFFFFFFF
+    """CRC32C of ``data`` at C speed (google-crc32c: GB/s, where a Python loop manages MB/s)."""
+    return int(google_crc32c.value(bytes(data)))
 
 
 def masked_crc32c(data: bytes) -> int:
