@@ -55,8 +55,6 @@ def test_missing_data_folder_is_a_clear_error(tmp_path, capsys):
 
 
 def test_unknown_config_key_is_named():
-    import pytest
-
     from sgunet.config import load_config
 
     with pytest.raises(ValueError, match=r"unknown config key 'train\.pushfoward'"):
@@ -77,3 +75,14 @@ def test_overrides_may_follow_the_options(plate_data, tmp_path):
     assert r.returncode == 0, r.stderr
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["config"]["model"]["latent"] == 8 and summary["config"]["train"]["valid_every"] == 100
+
+
+@pytest.mark.slow
+def test_demo_end_to_end_small(tmp_path, monkeypatch):
+    from sgunet import demo
+
+    monkeypatch.setattr(demo, "DEMO_SPLITS", {"train": 4, "valid": 2, "test": 2})
+    report = demo.run_demo(tmp_path / "demo", minutes=0.1, steps=20, device="cpu")
+    text = report.read_text()
+    assert "sgunet_deformable_plate" in text and "mgn_deformable_plate" in text
+    assert (tmp_path / "demo" / "rollout_test0.png").exists() and (tmp_path / "demo" / "results.json").exists()
