@@ -4,7 +4,11 @@ on the same test trajectories, RMSE@1/@10/@50, error growth rmse_50 / rmse_1, We
 recipe against the first one, and the error against rollout step. Reads the run JSONs of
 ``sgunet experiment experiments/accuracy.yaml``; writes results/accuracy/report.md and pictures.
 
-Usage: python experiments/accuracy_report.py [SPEC]"""
+A longer run of the configs' default recipe (``sgunet train`` + ``sgunet evaluate --json`` into its
+folder) is recorded with ``--long RUN_DIR`` (copied to results/accuracy/<name>.json) and reported
+below the table: best validation at 1,000 / 2,000 / 3,000 / 4,000 steps and its test scores.
+
+Usage: python experiments/accuracy_report.py [SPEC] [--long RUN_DIR]"""
 import json
 import sys
 from pathlib import Path
@@ -95,10 +99,37 @@ def main(spec_path="experiments/accuracy.yaml"):
     if curves_err:
         pics.append(validation_curves(curves_err, out / "test_error_vs_rollout_step.png",
                                       "test RMSE at each rollout step", xlabel="rollout step", ylabel="RMSE"))
+    for path in sorted(out.glob("default_*.json")):
+        rec = json.loads(path.read_text())
+        hist = {h["step"]: h["valid_rmse"] for h in rec["history"]}
+        best = {n: min(v for k, v in hist.items() if k <= n) for n in (1000, 2000, 3000, 4000) if n <= max(hist)}
+        t = rec["test"]
+        lines += ["", f"**{path.stem}** (`sgunet train sgunet_deformable_plate` with the configs' recipe, "
+                      f"{rec['steps']} steps, seed {rec['seed']}, {rec['wall_time_s'] / 60:.0f} min on one shared core): "
+                      "best validation RMSE up to step " + ", ".join(f"{n}: {v:.4g}" for n, v in best.items())
+                  + (f" ({100 * (1 - best[3000] / best[1000]):.0f}% better at 3,000 than at 1,000)" if 3000 in best else "")
+                  + f"; test RMSE {t['rmse_all']['mean']:.4g} ± {t['rmse_all']['std']:.2g} = "
+                    f"{t['rmse_vs_rest']['mean']:.3f}× rest, {t['rmse_vs_follow']['mean']:.3f}× rigid follow; "
+                    f"@1 {t['rmse_1']['mean']:.3g}, @10 {t['rmse_10']['mean']:.3g}, @50 {t['rmse_50']['mean']:.3g}."]
     lines += [""] + [f"![{p.stem}]({p.name})" for p in pics]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     print(out / "report.md")
 
 
+def record_long(run_dir: str, out: str = "results/accuracy") -> None:
+    run = Path(run_dir)
+    summary = json.loads((run / "summary.json").read_text())
+    test = json.loads((run / "eval_test_full.json").read_text())["summary"]
+    record = {k: summary[k] for k in ("steps", "seed", "wall_time_s", "best_valid_rmse", "history",
+                                      "train_trajectories", "config")}
+    record["test"] = test
+    (Path(out) / f"{run.name}.json").write_text(json.dumps(record, indent=2))
+
+
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    args = sys.argv[1:]
+    if "--long" in args:
+        i = args.index("--long")
+        record_long(args[i + 1])
+        args = args[:i] + args[i + 2:]
+    main(*args)

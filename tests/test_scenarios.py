@@ -3,7 +3,6 @@ stored frame has no inverted cell; deformable nodes away from contact are in equ
 elastic force there is tiny against the largest nodal force); no penetration of the actuator
 (deforming plate) and no intersection of the two parts (abcd, IPC)."""
 import numpy as np
-import pytest
 
 from sgunet.fem.elasticity import NeoHookean
 from sgunet.fem.scenarios import abcd, deforming_plate
@@ -44,8 +43,7 @@ def test_deforming_plate_short_run():
     _check_frames_and_equilibrium(traj, node_type == 0, contact)
 
 
-@pytest.mark.slow  # ~1-3 min: IPC continuous collision detection in every line search
-def test_abcd_short_run():
+def test_abcd_short_run():  # the slowest default test (~1-2.5 min): IPC collision detection in every line search
     traj = abcd(2, steps=3, element_size=0.35, pool_size=4)
     a = traj["attrs"]
     assert a["intersections"] == 0 and a["min_contact_distance"] > 0 and a["min_det_f"] > 0
