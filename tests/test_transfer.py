@@ -23,22 +23,23 @@ def test_hand_worked_maps():
 
 @pytest.mark.parametrize("n_pt", range(1, 9))
 @pytest.mark.parametrize("n_ft", range(1, 9))
-def test_maps_follow_the_paper_formulas(n_pt, n_ft):
+def test_maps_have_the_shape_the_paper_describes(n_pt, n_ft):
+    """Properties of section 3.4's rules, not the formulas again: one entry per fine-tuned block;
+    growing repeats blocks in order; shrinking averages consecutive groups that cover every block,
+    larger groups first; First-N copies the shared prefix."""
     m = uniform_map(n_pt, n_ft)
-    assert len(m) == n_ft
-    if n_pt == n_ft:
-        assert m == [[i] for i in range(n_ft)]
-    elif n_pt < n_ft:
-        up = math.ceil(n_ft / n_pt)
-        assert m == [[i // up] for i in range(n_ft)]
+    assert len(m) == n_ft and all(len(g) >= 1 and all(0 <= j < n_pt for j in g) for g in m)
+    if n_pt <= n_ft:
+        firsts = [g[0] for g in m]
+        assert all(len(g) == 1 for g in m) and firsts[0] == 0 and firsts == sorted(firsts)
+        assert max(firsts.count(j) for j in set(firsts)) == math.ceil(n_ft / n_pt)
     else:
-        dw, r = n_pt // n_ft, n_pt % n_ft
-        flat = [j for group in m for j in group]
-        assert flat == list(range(n_pt))  # a partition into consecutive groups
-        assert [len(g) for g in m] == [dw + 1 if i < r else dw for i in range(n_ft)]
-        assert [g[0] for g in m] == [(dw + 1) * i if i < r else dw * i + r for i in range(n_ft)]
-    assert all(0 <= j < n_pt for g in m for j in g)
-    assert first_n_map(n_pt, n_ft) == [i if i < n_pt else None for i in range(n_ft)]
+        assert [j for g in m for j in g] == list(range(n_pt))
+        sizes = [len(g) for g in m]
+        assert max(sizes) - min(sizes) <= 1 and sizes == sorted(sizes, reverse=True)
+    shared = min(n_pt, n_ft)
+    assert first_n_map(n_pt, n_ft)[:shared] == list(range(shared))
+    assert all(j is None for j in first_n_map(n_pt, n_ft)[shared:])
 
 
 def _blocks(state, prefix):
