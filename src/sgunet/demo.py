@@ -78,17 +78,23 @@ def _report(gen, summaries, results, t_gen, t_train, steps, curves, picture) -> 
              f"trajectories (50 steps each), generated in {t_gen:.0f} s. Each model trained {steps} steps at batch 8, "
              f"seed 0, one CPU thread, side by side ({t_train:.0f} s). Test RMSE from the best-validation checkpoint, "
              "mean ± std over the test trajectories (one seed: this is a demo, not a benchmark).", "",
-             "| model | parameters | best valid RMSE | test RMSE (all steps) | test RMSE @1 | @10 | @50 | rollout s/step | FEA s/step |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| model | parameters | best valid RMSE | test RMSE (all steps) | × rest | × rigid follow | test RMSE @1 | @10 | "
+             "@50 | rollout s/step | FEA s/step |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
         s = r["summary"]
         cfg = summaries[name]["config"]
         params = parameter_count(build_model(cfg["model"]))
         fea = s.get("fea_s_per_step", {"mean": float("nan")})["mean"]
         lines.append(f"| {name} | {params:,} | {summaries[name]['best_valid_rmse']:.4g} | "
-                     f"{s['rmse_all']['mean']:.4g} ± {s['rmse_all']['std']:.2g} | {s['rmse_1']['mean']:.3g} | "
+                     f"{s['rmse_all']['mean']:.4g} ± {s['rmse_all']['std']:.2g} | {s['rmse_vs_rest']['mean']:.3f} | "
+                     f"{s['rmse_vs_follow']['mean']:.3f} | {s['rmse_1']['mean']:.3g} | "
                      f"{s['rmse_10']['mean']:.3g} | {s['rmse_50']['mean']:.3g} | {s['rollout_s_per_step']['mean']:.4f} | "
                      f"{fea:.4f} |")
+    first = next(iter(results.values()))["summary"]
+    lines += ["", f"Predictors that learn nothing, on the same test trajectories: every node at rest "
+              f"{first['rest_rmse_all']['mean']:.4g}, free nodes rigidly following the obstacle "
+              f"{first['follow_rmse_all']['mean']:.4g} (the × columns are per-trajectory ratios, averaged)."]
     lines += ["", f"Generation: {gen['written']} trajectories written ({gen['skipped']} already present), "
               f"{gen['replaced_seeds']} failed simulations replaced by new seeds.", "", f"![validation curves]({curves.name})", "",
               f"![test trajectory 0: prediction vs ground truth]({picture.name})", ""]
