@@ -4,11 +4,17 @@ version's path and the fast path measured in the same run:
 
 - ``first_version``: fp32, contact radius an absolute length (the config's 0.05);
 - ``fast``: bf16 autocast, contact radius in mean edge lengths (``contact_radius_h``, chosen so
-  that the 1.4k mesh gets the same radius), so contact edges grow linearly with the mesh.
+  that the 1.4k mesh gets the same radius), so contact edges grow linearly with the mesh;
+- ``compiled``: ``fast`` plus ``torch.compile`` (``sgunet evaluate --compile``; compiled once per
+  model at the first size, dynamic shapes; the compile time is reported, not counted per step).
+
+Every path uses the same graph builder (static rest geometry cached per mesh, contact search per
+pair of bodies). Sizes are the generator's ``target_vertices``; the meshes' actual vertex counts
+are reported (about 0.65-0.85 of the target for these plates).
 
 The FEA solves the first 10 steps of the 100-step actuator path (``path_fraction`` 0.1). Prints JSON.
 
-Usage: python benchmarks/rollout_vs_fea.py [--sizes 1400 4000 12000 20000] [--device cpu|cuda]"""
+Usage: python benchmarks/rollout_vs_fea.py [--sizes 1700 4800 17000 31000] [--device cpu|cuda] [--no-compile]"""
 import argparse
 import json
 import time
@@ -41,7 +47,8 @@ def timed_rollout(sim, traj, topo, radius, steps, device):
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("--sizes", type=int, nargs="+", default=[1400, 4000, 12000, 20000])
+    p.add_argument("--sizes", type=int, nargs="+", default=[1700, 4800, 17000, 31000])
+    p.add_argument("--no-compile", action="store_true", help="leave out the compiled path")
     p.add_argument("--device", default="cpu")
     p.add_argument("--fea-steps", type=int, default=10)
     args = p.parse_args()
@@ -50,34 +57,49 @@ def main():
     out = {"benchmark": "rollout_vs_fea", "threads": 1, "device": str(device), "rows": []}
     if device.type == "cuda":
         out["card"] = torch.cuda.get_device_name(device)
-    radius_h = None
+    radius_h, sims = None, {}
+    paths = [("first_version", "fp32", False), ("fast", "bf16", False)] + ([] if args.no_compile else
+                                                                          [("compiled", "bf16", True)])
     for n in args.sizes:
         traj = deforming_plate(0, steps=args.fea_steps, target_vertices=n, path_fraction=args.fea_steps / 100)
         h = mean_edge_length(traj["mesh_pos"][traj["node_type"] != 1], traj["cells"][traj["body"] == 0])
         row = {"target_vertices": n, "vertices": int(len(traj["mesh_pos"])), "cells": int(len(traj["cells"])),
                "fea_s_per_step": traj["attrs"]["wall_time"] / args.fea_steps, "models": {}}
+        x = traj["world_pos"].astype(np.float64)
         for name in MODELS:
             cfg = load_config(name)
             absolute = cfg["data"]["contact_radius"]
             radius_h = radius_h or absolute / h
             topo = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj["body"], traj["lame"],
                                   ratios_of(cfg["model"]))
-            torch.manual_seed(0)
-            sim = LearnedSimulator(cfg["model"])
-            x = traj["world_pos"].astype(np.float64)
-            sim(collate([build_sample(topo, x[0], x[1], x[2], absolute)]), accumulate=True)  # sane normalisers
-            sim.to(device).eval()
+            if name not in sims:
+                torch.manual_seed(0)
+                sim = LearnedSimulator(cfg["model"])
+                sim(collate([build_sample(topo, x[0], x[1], x[2], absolute)]), accumulate=True)  # sane normalisers
+                sims[name] = {"eager": sim.to(device).eval()}
             r = {}
-            for path, precision, radius in (("first_version", "fp32", absolute), ("fast", "bf16", radius_h * h)):
+            for path, precision, compiled in paths:
+                if compiled and "compiled" not in sims[name]:
+                    twin = LearnedSimulator(cfg["model"])
+                    twin.load_state_dict(sims[name]["eager"].state_dict())
+                    sims[name]["compiled"] = twin.to(device).eval().compile()
+                    sims[name]["compiled"].precision = precision
+                    t0 = time.perf_counter()
+                    timed_rollout(sims[name]["compiled"], traj, topo, radius_h * h, 1, device)
+                    r["compile_s"] = time.perf_counter() - t0
+                sim = sims[name]["compiled" if compiled else "eager"]
                 sim.precision = precision
-                timed_rollout(sim, traj, topo, radius, 1, device)  # warm-up
+                radius = absolute if path == "first_version" else radius_h * h
+                timed_rollout(sim, traj, topo, radius, 1, device)  # warm-up (and any recompilation)
                 steps = 2 if n >= 10000 else 4
-                contact = build_sample(topo, x[0], x[steps], x[steps + 1], radius)["edges"]["contact"].shape[1]
+                contact = build_sample(topo, x[0], x[steps], x[steps + 1], radius).edge_sets["contact"].index.shape[1]
                 r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device),
                            "contact_radius": radius, "contact_edges": int(contact)}
                 r[path]["speedup_vs_fea"] = row["fea_s_per_step"] / r[path]["s_per_step"]
                 r[path]["us_per_vertex"] = 1e6 * r[path]["s_per_step"] / row["vertices"]
             r["fast_over_first_version"] = r["first_version"]["s_per_step"] / r["fast"]["s_per_step"]
+            if "compiled" in r:
+                r["compiled_over_first_version"] = r["first_version"]["s_per_step"] / r["compiled"]["s_per_step"]
             row["models"][name] = r
         out["rows"].append(row)
         print(json.dumps(row), flush=True)

@@ -33,3 +33,18 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: tn2nodisp,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0003, model.node_displacement=false, data.time_noise=2]}
+  # smooth (low-frequency) input noise on top of the default recipe: rollout drift is smooth, not per-node white
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: sn2,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, data.smooth_noise_std=0.002]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: sn5,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, data.smooth_noise_std=0.005]}
+  # receptive field: one pooling stage of ratio 4 or 8 instead of 2 (same weights, 569,540 parameters;
+  # mesh receptive field 15 / 27 instead of Table 1's 9) on top of the default recipe
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r4,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[4]"]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]"]}

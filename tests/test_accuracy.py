@@ -60,7 +60,7 @@ def test_generator_replaces_discontinuous_trajectories(tmp_path, monkeypatch):
 def test_loader_refuses_a_jump_unless_allowed(tmp_path):
     store = TrajectoryStore(tmp_path / "d", create=True)
     store.append("train", 0, strip(jump_at=1, jump=2.0))
-    with pytest.raises(DataError, match=r"train_0000\.h5:traj_000000: field 'world_pos' jumps at step 1 -> 2"):
+    with pytest.raises(DataError, match=r"train_seg_000000\.h5:traj_000000: field 'world_pos' jumps at step 1 -> 2"):
         TrajectoryDataset(tmp_path / "d", "train", [], 0.5).trajectory(0)
     ds = TrajectoryDataset(tmp_path / "d", "train", [], 0.5, allow_discontinuous=True)
     assert ds.trajectory(0)["world_pos"].shape == (5, 7, 2)
@@ -163,6 +163,25 @@ def test_time_noise_takes_normal_nodes_from_a_nearby_step(plate_data):
         assert len(match) == 1 and abs(match[0] - 5) <= 2
         picked.add(match[0])
     assert picked == {3, 4, 5, 6, 7}
+
+
+def test_smooth_noise_is_smooth_bounded_and_off_kinematic_nodes(plate_data):
+    """Smooth noise: zero on kinematic nodes, RMS within [0, std], and far smoother over the mesh
+    edges than white noise of the same RMS (neighbours move together, as a rollout's drift does)."""
+    ds = TrajectoryDataset(plate_data, "train", [], 0.12, smooth_noise_std=0.004)
+    topo = ds.topology(0)
+    normal = topo.node_type == 0
+    world = ds.trajectory(0)["world_pos"].astype(np.float64)
+    ratios, rms = [], []
+    for seed in range(20):
+        noise = ds.noisy_state(0, 5, seed) - world[5]
+        assert (noise[~normal] == 0).all()
+        rms.append(np.sqrt(np.mean(noise[normal] ** 2)))
+        jump = noise[topo.mm[0]] - noise[topo.mm[1]]
+        ratios.append(np.sqrt(np.mean(jump ** 2)) / rms[-1])
+    assert max(rms) <= 0.004 + 1e-12 and min(rms) < 0.002 < max(rms)
+    white = np.random.default_rng(0).normal(size=world[5].shape)
+    assert np.median(ratios) < 0.35 * np.sqrt(np.mean((white[topo.mm[0]] - white[topo.mm[1]]) ** 2))
 
 
 def test_node_displacement_features_can_be_left_out(plate_data):

@@ -1,4 +1,5 @@
 import json
+import os
 import pickle
 
 import numpy as np
@@ -69,24 +70,69 @@ def test_missing_meta_truncated_shard_nan(tmp_path, plate_data):
         store.append("train", 0, t)
 
 
-def test_full_disk_keeps_finished_shards(tmp_path, plate_data, monkeypatch):
+def test_full_disk_keeps_finished_files(tmp_path, plate_data, monkeypatch):
     import errno
-    import shutil
 
     out = tmp_path / "full"
     store = TrajectoryStore(out, create=True)
     t = TrajectoryStore(plate_data).load("train", 0)
     store.append("train", 0, t)
-    before = (out / "train_0000.h5").read_bytes()
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_fsync = os.fsync
 
-    def no_space(*a, **k):
+    def no_space(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(shutil, "copyfile", no_space)
+    monkeypatch.setattr(os, "fsync", no_space)
     with pytest.raises(DataError, match="No space left"):
         store.append("train", 1, t)
-    assert (out / "train_0000.h5").read_bytes() == before
-    assert not list(out.glob("*.tmp"))
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp file, meta unchanged
+    assert len(TrajectoryStore(out).split_entries("train")) == 1
+
+
+def test_appends_go_to_segments_and_pack_into_shards(tmp_path, plate_data, monkeypatch):
+    """Appending never rewrites earlier files; ``pack`` gathers segments into shards of at most
+    ``shard_bytes`` in index order, loads give the same arrays before and after, and a pack that
+    fails halfway leaves a readable set whose next pack finishes the job."""
+    src = TrajectoryStore(plate_data)
+    trajs = [src.load("train", k) for k in range(5)]
+    store = TrajectoryStore(tmp_path / "s", create=True)
+    first = None
+    for k, t in enumerate(trajs):
+        store.append("train", k, t)
+        first = first or (tmp_path / "s" / "train_seg_000000.h5").stat().st_mtime_ns
+    assert (tmp_path / "s" / "train_seg_000000.h5").stat().st_mtime_ns == first
+    assert sorted(p.name for p in (tmp_path / "s").glob("*.h5")) == [f"train_seg_{k:06d}.h5" for k in range(5)]
+    seg_bytes = (tmp_path / "s" / "train_seg_000000.h5").stat().st_size
+    store.shard_bytes = int(2.5 * seg_bytes)  # two trajectories per shard
+
+    import h5py
+    real_copy, calls = h5py.Group.copy, []
+
+    def failing_copy(self, *a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real_copy(self, *a, **k)
+    monkeypatch.setattr(h5py.Group, "copy", failing_copy)
+    with pytest.raises(DataError, match="No space left"):
+        store.pack()
+    monkeypatch.setattr(h5py.Group, "copy", real_copy)
+    reopened = TrajectoryStore(tmp_path / "s", shard_bytes=store.shard_bytes)
+    for k, t in enumerate(trajs):
+        np.testing.assert_array_equal(reopened.load("train", k)["world_pos"], t["world_pos"])
+    assert reopened.pack() == 3  # the first shard was finished and listed before the failure
+    names = sorted(p.name for p in (tmp_path / "s").glob("*.h5"))
+    assert names == ["train_0000.h5", "train_0001.h5", "train_0002.h5"] and not list((tmp_path / "s").glob(".*"))
+    entries = TrajectoryStore(tmp_path / "s").split_entries("train")
+    assert [e["shard"] for e in entries] == ["train_0000.h5"] * 2 + ["train_0001.h5"] * 2 + ["train_0002.h5"]
+    for k, t in enumerate(trajs):
+        again = TrajectoryStore(tmp_path / "s").load("train", k)
+        for name in t:
+            if name != "attrs":
+                np.testing.assert_array_equal(again[name], t[name])
+        assert again["attrs"] == t["attrs"]
 
 
 def test_fraction_keeps_one_in_k(plate_data):

@@ -87,3 +87,39 @@ def test_cuda_bf16_forward_close_to_fp32(plate_data, tmp_path):
     with torch.no_grad():
         bf16 = float(sim(collate([ds[i] for i in range(0, len(ds), 3)]).to(sim.device)))
     assert abs(bf16 - fp32) <= 0.05 * fp32
+
+
+def _trained(plate_data, tmp_path):
+    c = load_config("sgunet_deformable_plate", FAST)
+    train(c, plate_data, tmp_path / "c", steps=2, seed=3, progress=False, device="cpu")
+    return c
+
+
+def test_compile_failure_falls_back_to_eager(plate_data, tmp_path, monkeypatch, caplog):
+    """A compiler that fails at the first call (as Inductor does without a C++ compiler) leaves
+    an eager simulator with the same results, a warning, and a state_dict without extra keys."""
+    _trained(plate_data, tmp_path)
+    eager = evaluate_run(tmp_path / "c", plate_data, "test", "last", device="cpu")
+
+    def broken(model, **kwargs):
+        def call(*args, **kw):
+            raise RuntimeError("InductorError: no C++ compiler found\nsecond line")
+        return call
+    monkeypatch.setattr(torch, "compile", broken)
+    sim, _ = load_run(tmp_path / "c", "last", device="cpu", compile=True)
+    keys = set(sim.state_dict())
+    with caplog.at_level("WARNING"):
+        fallback = evaluate_run(tmp_path / "c", plate_data, "test", "last", device="cpu", compile=True)
+    assert "torch.compile failed, running eager: InductorError: no C++ compiler found" in caplog.text
+    assert fallback["summary"]["rmse_all"]["mean"] == eager["summary"]["rmse_all"]["mean"]
+    assert keys == set(load_run(tmp_path / "c", "last", device="cpu")[0].state_dict())
+
+
+@pytest.mark.slow
+def test_compiled_rollout_matches_eager(plate_data, tmp_path):
+    """torch.compile (Inductor, dynamic shapes) gives the eager rollout to float tolerance."""
+    _trained(plate_data, tmp_path)
+    eager = evaluate_run(tmp_path / "c", plate_data, "test", "last", device="cpu", limit=2)
+    compiled = evaluate_run(tmp_path / "c", plate_data, "test", "last", device="cpu", limit=2, compile=True)
+    a, b = eager["summary"]["rmse_all"]["mean"], compiled["summary"]["rmse_all"]["mean"]
+    assert abs(a - b) <= 1e-4 * a

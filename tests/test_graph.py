@@ -21,22 +21,22 @@ def test_two_triangles_every_edge_set_and_feature():
     x_next = x_t + np.array([[0.0, 0], [0.0, 0], [0.0, 0.2], [0.05, 0]])
     s = build_sample(topo, pos, x_t, x_next, contact_radius=0.0)
     # mesh node: one-hot(4) | x^t - x^0 | prescribed motion of kinematic nodes (types 1, 3)
-    np.testing.assert_allclose(s["x_mesh"][1], [0, 0, 0, 1, 0.1, 0, 0, 0])
-    np.testing.assert_allclose(s["x_mesh"][3], [0, 1, 0, 0, 0, 0, 0.05, 0])
-    np.testing.assert_allclose(s["x_mesh"][2], [1, 0, 0, 0, 0, 0, 0, 0])  # normal node: no motion input
+    np.testing.assert_allclose(s.x_mesh[1], [0, 0, 0, 1, 0.1, 0, 0, 0])
+    np.testing.assert_allclose(s.x_mesh[3], [0, 1, 0, 0, 0, 0, 0.05, 0])
+    np.testing.assert_allclose(s.x_mesh[2], [1, 0, 0, 0, 0, 0, 0, 0])  # normal node: no motion input
     # element node: lam | mu | x^t - x^0 of the centroid
-    np.testing.assert_allclose(s["x_elem"][0], [2, 3, 0.1 / 3, 0], atol=1e-7)
+    np.testing.assert_allclose(s.x_elem[0], [2, 3, 0.1 / 3, 0], atol=1e-7)
     # edge features x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t| with x_ij = x_src - x_tgt
     k = [i for i, e in enumerate(topo.mm.T.tolist()) if e == [1, 0]][0]
-    np.testing.assert_allclose(s["edge_attr"]["mm"][k], [1, 0, 1, 1.1, 0, 1.1], atol=1e-7)
+    np.testing.assert_allclose(s.edge_sets["mm"].features[k], [1, 0, 1, 1.1, 0, 1.1], atol=1e-7)
     k = [i for i, e in enumerate(topo.me.T.tolist()) if e == [3, 1]][0]
     c1 = pos[[0, 2, 3]].mean(0)
     rel = pos[3] - c1
-    np.testing.assert_allclose(s["edge_attr"]["me"][k][:3], [*rel, np.linalg.norm(rel)], atol=1e-6)
+    np.testing.assert_allclose(s.edge_sets["me"].features[k][:3], [*rel, np.linalg.norm(rel)], atol=1e-6)
     # targets and masks: kinematic nodes excluded from the loss
-    np.testing.assert_allclose(s["target_mesh"], x_next - x_t, atol=1e-7)
-    assert s["mask_mesh"].tolist() == [True, False, True, False]
-    np.testing.assert_allclose(s["target_elem"][1], (x_next - x_t)[[0, 2, 3]].mean(0), atol=1e-7)
+    np.testing.assert_allclose(s.target_mesh, x_next - x_t, atol=1e-7)
+    assert s.mask_mesh.tolist() == [True, False, True, False]
+    np.testing.assert_allclose(s.target_elem[1], (x_next - x_t)[[0, 2, 3]].mean(0), atol=1e-7)
 
 
 def test_two_tets_edges_and_features():
@@ -46,9 +46,9 @@ def test_two_tets_edges_and_features():
     assert _edge_set(topo.ee) == {(0, 1), (1, 0)}  # share face (1, 2, 3)
     assert topo.me.shape == (2, 8)
     s = build_sample(topo, pos, pos, pos, 0.0)
-    assert s["x_mesh"].shape == (5, 4 + 6) and s["x_elem"].shape == (2, 5)
-    assert all(v.shape[1] == 8 for v in s["edge_attr"].values())
-    np.testing.assert_allclose(s["edge_attr"]["ee"][0][3], np.linalg.norm(pos[cells[0]].mean(0) - pos[cells[1]].mean(0)),
+    assert s.x_mesh.shape == (5, 4 + 6) and s.x_elem.shape == (2, 5)
+    assert all(es.features.shape[1] == 8 for es in s.edge_sets.values())
+    np.testing.assert_allclose(s.edge_sets["ee"].features[0][3], np.linalg.norm(pos[cells[0]].mean(0) - pos[cells[1]].mean(0)),
                                rtol=1e-6)
 
 
@@ -57,6 +57,31 @@ def test_contact_edges_between_bodies_only():
     body = np.array([0, 1, 1, 1])
     e = contact_edges(pos, body, radius=0.1)
     assert _edge_set(e) == {(0, 1), (1, 0)}
+
+
+def test_contact_edges_match_all_pairs_search():
+    """Per-body trees find exactly the cross-body pairs within the radius that a brute-force
+    search over all pairs finds (three bodies, so every pair of bodies is searched)."""
+    rng = np.random.default_rng(3)
+    pos, body = rng.uniform(size=(300, 3)), rng.integers(0, 3, 300)
+    dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    expected = {(int(i), int(j)) for i, j in zip(*np.nonzero((dist <= 0.1) & (body[:, None] != body[None])))}
+    e = contact_edges(pos, body, radius=0.1)
+    assert _edge_set(e) == expected and len(expected) > 50
+    assert e.shape[1] == len(expected)  # no duplicates
+
+
+def test_cached_rest_geometry_equals_recomputed(plate_data):
+    """The rest-geometry edge columns cached in the topology are those computed from scratch."""
+    from sgunet.data.storage import TrajectoryStore
+    traj = TrajectoryStore(plate_data).load("train", 0)
+    topo = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"), traj.get("lame"), [2])
+    x, mp = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
+    cached = build_sample(topo, mp, x[3], x[4], 0.1)
+    topo.rest_edge_attr = {}
+    fresh = build_sample(topo, mp, x[3], x[4], 0.1)
+    for name in cached.edge_sets:
+        np.testing.assert_array_equal(cached.edge_sets[name].features, fresh.edge_sets[name].features)
 
 
 @pytest.mark.parametrize("pos,cells,msg", [
@@ -84,7 +109,7 @@ def test_batch_of_graphs_gives_each_graph_its_own_prediction(plate_data):
 
     ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
     samples = [ds[(int(ds.offsets[k]) + 3, 0)] for k in range(3)]
-    assert all(s["edges"]["contact"].shape[1] > 0 for s in samples)
+    assert all(s.edge_sets["contact"].index.shape[1] > 0 for s in samples)
     torch.manual_seed(0)
     sim = LearnedSimulator(small_cfg(ratios=[2, 2]))
     sim(collate(samples), accumulate=True)

@@ -14,12 +14,12 @@ def test_hetero_data_holds_every_node_and_edge_set(plate_data):
     ds = TrajectoryDataset(plate_data, "train", [], 0.12)
     sample = ds[4]
     data = to_hetero_data(sample)
-    assert data["mesh"].num_nodes == sample["num_mesh"] and data["elem"].num_nodes == sample["num_elem"]
-    np.testing.assert_array_equal(data["mesh"].y.numpy(), sample["target_mesh"])
+    assert data["mesh"].num_nodes == sample.num_mesh and data["elem"].num_nodes == sample.num_elem
+    np.testing.assert_array_equal(data["mesh"].y.numpy(), sample.target_mesh)
     for name, src, tgt in (("mm", "mesh", "mesh"), ("ee", "elem", "elem"), ("contact", "elem", "elem"),
                            ("me", "mesh", "elem"), ("em", "elem", "mesh")):
-        np.testing.assert_array_equal(data[src, name, tgt].edge_index.numpy(), sample["edges"][name])
-        assert data[src, name, tgt].edge_attr.shape == sample["edge_attr"][name].shape
+        np.testing.assert_array_equal(data[src, name, tgt].edge_index.numpy(), sample.edge_sets[name].index)
+        assert data[src, name, tgt].edge_attr.shape == sample.edge_sets[name].features.shape
     data.validate()
     batch = next(iter(DataLoader([data, to_hetero_data(ds[30])], batch_size=2)))
-    assert batch["mesh"].num_nodes == sample["num_mesh"] + ds[30]["num_mesh"]
+    assert batch["mesh"].num_nodes == sample.num_mesh + ds[30].num_mesh

@@ -30,7 +30,7 @@ def sample_for(pos, cells, x_t, x_next, ratios, node_type=None, hierarchy=None):
 
 
 def normalized_inputs(batch):
-    return {"x_mesh": batch.x_mesh, "x_elem": batch.x_elem, "edge_attr": batch.edge_attr}
+    return {"x_mesh": batch.x_mesh, "x_elem": batch.x_elem, "edge_attr": {k: es.features for k, es in batch.edge_sets.items()}}
 
 
 @pytest.mark.parametrize("kind", ["sgunet", "mgn"])
@@ -90,7 +90,7 @@ def test_feature_sizes_match_graph():
     pos, cells, x_t, x_next = grid_mesh(3, 3)
     _, s = sample_for(pos, cells, x_t, x_next, [])
     sizes = feature_sizes(2)
-    assert s["x_mesh"].shape[1] == sizes["mesh"] and s["x_elem"].shape[1] == sizes["elem"]
+    assert s.x_mesh.shape[1] == sizes["mesh"] and s.x_elem.shape[1] == sizes["elem"]
 
 
 def test_bad_model_config():

@@ -133,7 +133,7 @@ def cmd_evaluate(args):
     from .train.evaluate import evaluate_run
 
     result = evaluate_run(args.run, args.data, args.split, args.checkpoint, args.steps, args.limit,
-                          device=args.device, precision=args.precision, batch=args.batch)
+                          device=args.device, precision=args.precision, batch=args.batch, compile=args.compile)
     Path(args.run, f"eval_{args.split}.json").write_text(json.dumps(result, indent=2))
     if args.json:
         print(json.dumps(result, indent=2))
@@ -156,7 +156,7 @@ def cmd_render(args):
     truth_rows, preds, curves = None, {}, {}
     for run in args.run:
         res = evaluate_run(run, args.data, args.split, items=[item], keep_predictions=True, device=args.device,
-                           precision=args.precision)
+                           precision=args.precision, compile=args.compile)
         record = res["per_trajectory"][0]
         preds[Path(run).name] = record.pop("prediction")
         curves[Path(run).name] = list(enumerate(record["rmse_per_step"], start=1))
@@ -268,6 +268,8 @@ def build_parser():
     s.add_argument("--limit", type=int)
     s.add_argument("--batch", type=int, default=1, help="trajectories rolled out together as one batch")
     s.add_argument("--json", action="store_true")
+    s.add_argument("--compile", action="store_true",
+                   help="torch.compile the model (slow first step; faster rollouts, see benchmarks/rollout_vs_fea.py)")
     _add_engine_options(s)
     s.set_defaults(fn=cmd_evaluate)
 
@@ -282,6 +284,8 @@ def build_parser():
     s.add_argument("--gif", action="store_true")
     s.add_argument("--vtk", action="store_true")
     s.add_argument("--out", required=True)
+    s.add_argument("--compile", action="store_true",
+                   help="torch.compile the model (slow first step; faster rollouts, see benchmarks/rollout_vs_fea.py)")
     _add_engine_options(s)
     s.set_defaults(fn=cmd_render)
 

@@ -29,12 +29,12 @@ def resolve_config_path(name_or_path: str) -> Path:
 KNOWN_KEYS = {
     "name": None, "paper": {"table1_parameters", "table1_receptive_field"},
     "data": {"scenario", "contact_radius", "contact_radius_h", "noise_std", "time_noise", "allow_discontinuous",
-             "cache_mb"},
+             "cache_mb", "smooth_noise_std", "smooth_noise_hops"},
     "model": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "gunet_steps", "ratios", "processor_steps",
               "node_displacement"},
     "train": {"batch_size", "steps", "lr", "lr_final", "lr_warmup", "lr_schedule", "grad_clip", "loss_on_elements",
               "valid_every", "valid_trajectories", "valid_steps", "log_every", "checkpoint_every", "seed", "fraction",
-              "precision", "device", "pushforward", "pushforward_after"},
+              "precision", "device", "pushforward", "pushforward_after", "compile"},
     "transfer": {"mapping", "l2sp", "keep_io"},
 }
 

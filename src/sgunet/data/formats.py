@@ -300,6 +300,7 @@ def convert(source, out, fmt: str, splits=("train", "valid", "test"), overwrite:
                 k = counts.get(split, 0)
                 store.append(split, k, ggns_to_trajectory(t))
                 counts[split] = k + 1
+        store.pack()
         first = next(iter(store.meta["splits"].values()))["trajectories"][0]
         store.update_meta(scenario=f"converted-{fmt}", source=str(source), trajectory_length=first["num_steps"])
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; a data set is meant to be shared

@@ -127,6 +127,7 @@ def generate(scenario: str, out, counts: dict[str, int], seed: int = 0, workers:
                 written += 1
             bar.update(1)
     wall = time.perf_counter() - t0
+    store.pack()
     store.update_meta(rejected_discontinuous=discontinuous, max_step_jump=MAX_STEP_JUMP)
     return {"written": written, "skipped": skipped, "failed": failed, "replaced_seeds": replaced,
             "rejected_discontinuous": discontinuous, "wall_time": wall, "out": str(out)}

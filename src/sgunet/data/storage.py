@@ -4,15 +4,15 @@ Layout of a data set folder::
 
     meta.json                 description of fields, splits, sizes (DeepMind-style)
     train_0000.h5 ...         shards; group ``traj_000042`` holds one trajectory
+    train_seg_000043.h5       one appended trajectory not yet packed (``TrajectoryStore.pack``)
 
-Every write goes to a temporary file that replaces the shard atomically (``os.replace``), so a
-killed run loses at most the trajectory in flight and a finished shard is never left half-written.
+Every write goes to a temporary file that is renamed into place (``os.replace``) when complete, so
+a killed run loses at most the trajectory in flight and a finished file is never left half-written.
 """
 from __future__ import annotations
 
 import json
 import os
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -29,6 +29,7 @@ FIELDS = {  # name: (dtype, kind, shape description)
     "stress_node": ("float32", "dynamic", "[T, N]"),
 }
 REQUIRED = ("mesh_pos", "world_pos", "cells", "node_type")
+SEGMENT_TAG = "_seg_"  # a file of one appended trajectory, not yet packed into a shard
 
 
 class DataError(ValueError):
@@ -146,51 +147,94 @@ class TrajectoryStore:
         return {e["index"] for e in self.meta["splits"].get(split, {}).get("trajectories", [])}
 
     # ---------------------------------------------------------------- writing
-    def _shard_for(self, split: str, nbytes: int) -> Path:
-        entries = self.meta["splits"].get(split, {}).get("trajectories", [])
-        shards = sorted({e["shard"] for e in entries})
-        if shards:
-            last = self.root / shards[-1]
-            if last.exists() and last.stat().st_size + nbytes <= self.shard_bytes:
-                return last
-        return self.root / f"{split}_{len(shards):04d}.h5"
-
     def append(self, split: str, index: int, traj: dict) -> None:
-        """Add trajectory ``index`` of ``split``; atomic: the shard is rewritten to a temporary file."""
-        import h5py
+        """Add trajectory ``index`` of ``split`` (replacing an earlier one of that index).
 
+        Constant cost: the trajectory goes into a segment file of its own (written to a temporary
+        file, fsynced and renamed into place, then listed in ``meta.json``), so a killed run loses at
+        most the trajectory in flight and no earlier file is touched. :meth:`pack` later gathers
+        segments into shards of about ``shard_bytes``."""
         validate_trajectory(traj, f"trajectory {split}/{index}")
         arrays = {k: np.asarray(v) for k, v in traj.items() if k != "attrs"}
-        nbytes = sum(a.nbytes for a in arrays.values())
-        shard = self._shard_for(split, nbytes)
         group = f"traj_{index:06d}"
-        fd, tmp = tempfile.mkstemp(dir=self.root, prefix=f".{shard.name}.", suffix=".tmp")
-        os.close(fd)
-        os.chmod(tmp, 0o644)
-        try:
-            if shard.exists():
-                shutil.copyfile(shard, tmp)
-            with h5py.File(tmp, "a") as f:
-                if group in f:
-                    del f[group]
-                g = f.create_group(group)
-                for name, a in arrays.items():
-                    chunks = (1,) + a.shape[1:] if FIELDS.get(name, ("", ""))[1] == "dynamic" and a.ndim > 1 else None
-                    g.create_dataset(name, data=a, chunks=chunks)
-                for key, value in traj.get("attrs", {}).items():
-                    g.attrs[key] = value
-            with open(tmp, "rb+") as f:
-                os.fsync(f.fileno())
-            os.replace(tmp, shard)
-        except OSError as exc:
-            Path(tmp).unlink(missing_ok=True)
-            raise DataError(f"cannot write shard {shard}: {exc.strerror or exc} — finished shards are intact") from exc
-        entry = {"index": index, "shard": shard.name, "group": group, "num_nodes": int(arrays["mesh_pos"].shape[0]),
+        segment = self.root / f"{split}{SEGMENT_TAG}{index:06d}.h5"
+
+        def write(f):
+            g = f.create_group(group)
+            for name, a in arrays.items():
+                chunks = (1,) + a.shape[1:] if FIELDS.get(name, ("", ""))[1] == "dynamic" and a.ndim > 1 else None
+                g.create_dataset(name, data=a, chunks=chunks)
+            for key, value in traj.get("attrs", {}).items():
+                g.attrs[key] = value
+        self._write_file(segment, write)
+        entry = {"index": index, "shard": segment.name, "group": group, "num_nodes": int(arrays["mesh_pos"].shape[0]),
                  "num_cells": int(arrays["cells"].shape[0]), "num_steps": int(arrays["world_pos"].shape[0])}
         split_meta = self.meta["splits"].setdefault(split, {"trajectories": []})
         split_meta["trajectories"] = [e for e in split_meta["trajectories"] if e["index"] != index] + [entry]
         split_meta["size"] = len(split_meta["trajectories"])
         self._write_meta()
+
+    def _write_file(self, path: Path, write) -> None:
+        """``write(h5py.File)`` into a temporary file that replaces ``path`` once complete and fsynced."""
+        import h5py
+
+        fd, tmp = tempfile.mkstemp(dir=self.root, prefix=f".{path.name}.", suffix=".tmp")
+        os.close(fd)
+        os.chmod(tmp, 0o644)
+        try:
+            with h5py.File(tmp, "w") as f:
+                write(f)
+            with open(tmp, "rb+") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except OSError as exc:
+            Path(tmp).unlink(missing_ok=True)
+            raise DataError(f"cannot write {path}: {exc.strerror or exc} — files already written are intact") from exc
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    def pack(self) -> int:
+        """Gather segment files into shards of about ``shard_bytes`` (index order); returns the number
+        of trajectories moved. Each shard is written atomically, ``meta.json`` then points at it and
+        only then are the segments removed: an interrupted pack leaves a readable data set (stray
+        files that ``meta.json`` does not list are removed by the next pack). Linear in the data."""
+        import h5py
+
+        moved = 0
+        for split, split_meta in self.meta["splits"].items():
+            entries = sorted(split_meta["trajectories"], key=lambda e: e["index"])
+            segments = [e for e in entries if SEGMENT_TAG in e["shard"]]
+            packed = {e["shard"] for e in entries if SEGMENT_TAG not in e["shard"]}
+            chunks, size = [], self.shard_bytes
+            for e in segments:
+                nbytes = (self.root / e["shard"]).stat().st_size
+                if size + nbytes > self.shard_bytes:
+                    chunks.append([])
+                    size = 0
+                chunks[-1].append(e)
+                size += nbytes
+            number = len(packed)
+            for chunk in chunks:
+                while f"{split}_{number:04d}.h5" in packed:
+                    number += 1
+                name = f"{split}_{number:04d}.h5"
+                packed.add(name)
+
+                def write(f, chunk=chunk):
+                    for e in chunk:
+                        with h5py.File(self.root / e["shard"], "r") as src:
+                            src.copy(src[e["group"]], f, e["group"])
+                self._write_file(self.root / name, write)
+                for e in chunk:
+                    e["shard"] = name
+                moved += len(chunk)
+                self._write_meta()
+        listed = {e["shard"] for sm in self.meta["splits"].values() for e in sm["trajectories"]}
+        for path in self.root.glob("*.h5"):
+            if path.name not in listed:
+                path.unlink()
+        return moved
 
     # ---------------------------------------------------------------- reading
     def load(self, split: str, position: int, allow_discontinuous: bool = True) -> dict:

@@ -10,23 +10,22 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-EDGE_SETS = {"mm": ("mesh", "mesh"), "ee": ("elem", "elem"), "contact": ("elem", "elem"),
-             "me": ("mesh", "elem"), "em": ("elem", "mesh")}
+from .records import EDGE_SETS, EdgeSet, GraphSample, PooledLevel
 
 
 @dataclass
 class GraphBatch:
-    """Tensors of a batch. Shapes: N mesh nodes, C element nodes, E_s edges of set s.
+    """Tensors of a batch of :class:`~sgunet.graph.records.GraphSample` (one disconnected graph).
+    Shapes: N mesh nodes, C element nodes, E_s edges of set s, d dimensions.
 
-    x_mesh [N, F_M], x_elem [C, F_E]; edges[s] [2, E_s] (row 0 source, row 1 target);
-    edge_attr[s] [E_s, F_s]; levels[i] = {clusters [n_i], num_coarse, edge_map [E_i],
-    coarse_edge_index [2, E_{i+1}]}; targets [N, d] / [C, d]; masks [N] / [C] bool.
+    x_mesh [N, F_M], x_elem [C, F_E]; edge_sets {s: EdgeSet(index [2, E_s], features [E_s, F])};
+    levels: one PooledLevel per GUnet stage; target_mesh [N, d], target_elem [C, d];
+    mask_mesh [N], mask_elem [C] bool; num_graphs: graphs in the batch.
     """
 
     x_mesh: torch.Tensor
     x_elem: torch.Tensor
-    edges: dict
-    edge_attr: dict
+    edge_sets: dict
     levels: list
     target_mesh: torch.Tensor
     target_elem: torch.Tensor
@@ -36,16 +35,18 @@ class GraphBatch:
 
     @property
     def elem_edge_index(self) -> torch.Tensor:
-        """Level-0 element graph: static E-E edges followed by contact edges."""
-        return torch.cat([self.edges["ee"], self.edges["contact"]], dim=1)
+        """Level-0 element graph [2, E_ee + E_contact]: static E-E edges followed by contact edges."""
+        return torch.cat([self.edge_sets["ee"].index, self.edge_sets["contact"].index], dim=1)
 
     def apply(self, fn) -> "GraphBatch":
-        """A new batch with ``fn`` applied to every tensor (nested in dicts and lists too)."""
+        """A new batch with ``fn`` applied to every tensor (in edge sets and pooled levels too)."""
         def mv(v):
             if torch.is_tensor(v):
                 return fn(v)
             if isinstance(v, dict):
                 return {k: mv(x) for k, x in v.items()}
+            if isinstance(v, tuple) and hasattr(v, "_fields"):
+                return type(v)(*(mv(x) for x in v))
             if isinstance(v, list):
                 return [mv(x) for x in v]
             return v
@@ -63,43 +64,43 @@ class GraphBatch:
         return self.apply(lambda t: t.pin_memory())
 
 
-def collate(samples: list[dict]) -> GraphBatch:
-    """Concatenate samples from :func:`sgunet.graph.hetero.build_sample`."""
-    counts = {"mesh": np.array([s["num_mesh"] for s in samples]), "elem": np.array([s["num_elem"] for s in samples])}
+def collate(samples: list[GraphSample]) -> GraphBatch:
+    """Concatenate samples from :func:`sgunet.graph.hetero.build_sample` into one batch."""
+    counts = {"mesh": np.array([s.num_mesh for s in samples]), "elem": np.array([s.num_elem for s in samples])}
     offsets = {k: np.concatenate([[0], np.cumsum(v)[:-1]]) for k, v in counts.items()}
-    edges, edge_attr = {}, {}
+    edge_sets = {}
     for name, (src, tgt) in EDGE_SETS.items():
-        parts = [s["edges"][name] + np.array([[offsets[src][i]], [offsets[tgt][i]]]) for i, s in enumerate(samples)]
-        edges[name] = torch.from_numpy(np.concatenate(parts, axis=1).astype(np.int64))
-        edge_attr[name] = torch.from_numpy(np.concatenate([s["edge_attr"][name] for s in samples]))
+        parts = [s.edge_sets[name].index + np.array([[offsets[src][i]], [offsets[tgt][i]]])
+                 for i, s in enumerate(samples)]
+        edge_sets[name] = EdgeSet(torch.from_numpy(np.concatenate(parts, axis=1).astype(np.int64)),
+                                  torch.from_numpy(np.concatenate([s.edge_sets[name].features for s in samples])))
     levels = []
-    num_levels = len(samples[0]["levels"])
-    for lv in range(num_levels):
-        per = [s["levels"][lv] for s in samples]
-        coarse_counts = np.array([p["num_coarse"] for p in per])
+    for lv in range(len(samples[0].levels)):
+        per = [s.levels[lv] for s in samples]
+        coarse_counts = np.array([p.num_coarse for p in per])
         coarse_off = np.concatenate([[0], np.cumsum(coarse_counts)[:-1]])
-        coarse_edge_counts = np.array([p["coarse_edge_index"].shape[1] for p in per])
+        coarse_edge_counts = np.array([p.coarse_edge_index.shape[1] for p in per])
         coarse_edge_off = np.concatenate([[0], np.cumsum(coarse_edge_counts)[:-1]])
-        maps = [np.where(p["edge_map"] >= 0, p["edge_map"] + coarse_edge_off[i], -1) for i, p in enumerate(per)]
+        maps = [np.where(p.edge_map >= 0, p.edge_map + coarse_edge_off[i], -1) for i, p in enumerate(per)]
         if lv == 0:
             # a sample's level-0 edges are its E-E edges then its contact edges, but the batch's
             # element edges are all E-E edges then all contact edges (``elem_edge_index``): reorder
-            n_ee = [s["edges"]["ee"].shape[1] for s in samples]
+            n_ee = [s.edge_sets["ee"].index.shape[1] for s in samples]
             maps = [m[:n] for m, n in zip(maps, n_ee)] + [m[n:] for m, n in zip(maps, n_ee)]
-        levels.append({
-            "clusters": torch.from_numpy(np.concatenate([p["clusters"] + coarse_off[i] for i, p in enumerate(per)])),
-            "num_coarse": int(coarse_counts.sum()),
-            "edge_map": torch.from_numpy(np.concatenate(maps)),
-            "coarse_edge_index": torch.from_numpy(np.concatenate(
-                [p["coarse_edge_index"] + coarse_off[i] for i, p in enumerate(per)], axis=1)),
-        })
+        levels.append(PooledLevel(
+            clusters=torch.from_numpy(np.concatenate([p.clusters + coarse_off[i] for i, p in enumerate(per)])),
+            num_coarse=int(coarse_counts.sum()),
+            edge_map=torch.from_numpy(np.concatenate(maps)),
+            coarse_edge_index=torch.from_numpy(np.concatenate(
+                [p.coarse_edge_index + coarse_off[i] for i, p in enumerate(per)], axis=1)),
+        ))
 
     def cat(key, dtype=None):
-        t = torch.from_numpy(np.concatenate([s[key] for s in samples]))
+        t = torch.from_numpy(np.concatenate([getattr(s, key) for s in samples]))
         return t if dtype is None else t.to(dtype)
 
     return GraphBatch(
-        x_mesh=cat("x_mesh"), x_elem=cat("x_elem"), edges=edges, edge_attr=edge_attr, levels=levels,
+        x_mesh=cat("x_mesh"), x_elem=cat("x_elem"), edge_sets=edge_sets, levels=levels,
         target_mesh=cat("target_mesh"), target_elem=cat("target_elem"),
         mask_mesh=cat("mask_mesh", torch.bool), mask_elem=cat("mask_elem", torch.bool),
         num_graphs=len(samples),

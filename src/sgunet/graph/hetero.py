@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 
 from ..mesh import CLAMPED, OBSTACLE, MeshError, cell_adjacency, cell_edges, validate_mesh
 from .pooling import build_hierarchy, pooled_levels
+from .records import EdgeSet, GraphSample
 
 NUM_NODE_TYPES = 4  # MeshGraphNets codes used here: 0 normal, 1 obstacle/actuator, 3 clamped
 KINEMATIC_TYPES = (OBSTACLE, CLAMPED)
@@ -46,6 +47,8 @@ class MeshTopology:
     ee: np.ndarray  # [2, E_ee]
     me: np.ndarray  # [2, E_me]
     hierarchy: list = field(default_factory=list)  # DFS cluster vector per pooling stage
+    mesh_pos: np.ndarray | None = None  # rest positions [N, d]
+    rest_edge_attr: dict = field(default_factory=dict)  # x_ij^0 | |x_ij^0| of the static edge sets [E, d+1]
 
     @property
     def num_mesh(self) -> int:
@@ -78,9 +81,13 @@ def build_topology(mesh_pos, cells, node_type, body=None, lame=None, ratios=(), 
     k = cells.shape[1]
     me = np.stack([cells.ravel(), np.repeat(np.arange(c), k)]).astype(np.int64)
     ee = _both_directions(cell_adjacency(cells))
+    mm = _both_directions(cell_edges(cells))
     hierarchy = build_hierarchy(ee, c, ratios, body) if len(ratios) else []
-    return MeshTopology(cells=cells, node_type=node_type, body=body, lame=lame,
-                        mm=_both_directions(cell_edges(cells)), ee=ee, me=me, hierarchy=hierarchy)
+    e_0 = element_positions(points, cells)
+    rest = {"mm": _relative(mm, points, points), "ee": _relative(ee, e_0, e_0),
+            "me": _relative(me, points, e_0), "em": _relative(me[::-1], e_0, points)}
+    return MeshTopology(cells=cells, node_type=node_type, body=body, lame=lame, mm=mm, ee=ee, me=me,
+                        hierarchy=hierarchy, mesh_pos=points, rest_edge_attr=rest)
 
 
 def element_positions(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -88,25 +95,52 @@ def element_positions(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
 
 
 def contact_edges(elem_pos: np.ndarray, body: np.ndarray, radius: float) -> np.ndarray:
-    """Element pairs of different bodies closer than ``radius`` (KD-tree), both directions [2, E]."""
-    if radius <= 0 or len(np.unique(body)) < 2:
+    """Element pairs of different bodies closer than ``radius``, both directions [2, E] (pairs sorted).
+
+    One KD-tree per body and a dual-tree search per pair of bodies: the cost follows the elements
+    near another body, not the whole mesh."""
+    bodies = np.unique(body)
+    if radius <= 0 or len(bodies) < 2:
         return np.zeros((2, 0), np.int64)
-    pairs = cKDTree(elem_pos).query_pairs(radius, output_type="ndarray")
-    pairs = pairs[body[pairs[:, 0]] != body[pairs[:, 1]]]
-    return _both_directions(pairs) if len(pairs) else np.zeros((2, 0), np.int64)
+    members = [np.flatnonzero(body == b) for b in bodies]
+    trees = [cKDTree(elem_pos[m]) for m in members]
+    found = []
+    for a in range(len(bodies)):
+        for b in range(a + 1, len(bodies)):
+            near = trees[a].sparse_distance_matrix(trees[b], radius, output_type="ndarray")
+            found.append(np.stack([members[a][near["i"]], members[b][near["j"]]], axis=1))
+    pairs = np.sort(np.concatenate(found), axis=1)
+    if not len(pairs):
+        return np.zeros((2, 0), np.int64)
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    return _both_directions(pairs)
 
 
-def edge_features(edges: np.ndarray, src_t, tgt_t, src_0, tgt_0) -> np.ndarray:
-    """x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t| with x_ij = x_src - x_tgt, shape [E, 2d+2]."""
-    rel0 = src_0[edges[0]] - tgt_0[edges[1]]
-    relt = src_t[edges[0]] - tgt_t[edges[1]]
-    return np.concatenate([rel0, np.linalg.norm(rel0, axis=1, keepdims=True),
-                           relt, np.linalg.norm(relt, axis=1, keepdims=True)], axis=1).astype(np.float32)
+def _relative(edges: np.ndarray, src: np.ndarray, tgt: np.ndarray) -> np.ndarray:
+    """x_ij | |x_ij| with x_ij = x_src - x_tgt, shape [E, d+1] (float32)."""
+    rel = src[edges[0]] - tgt[edges[1]]
+    return np.concatenate([rel, np.sqrt(np.einsum("ij,ij->i", rel, rel))[:, None]], axis=1).astype(np.float32)
+
+
+def edge_features(edges: np.ndarray, src_t, tgt_t, src_0, tgt_0, rest: np.ndarray | None = None) -> np.ndarray:
+    """x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t| with x_ij = x_src - x_tgt, shape [E, 2d+2].
+    ``rest``: the x_ij^0 | |x_ij^0| columns if already known (static edge sets)."""
+    rest = _relative(edges, src_0, tgt_0) if rest is None else rest
+    return np.concatenate([rest, _relative(edges, src_t, tgt_t)], axis=1)
 
 
 def build_sample(topo: MeshTopology, mesh_pos: np.ndarray, x_t: np.ndarray, x_next: np.ndarray,
-                 contact_radius: float) -> dict:
-    """Graph arrays of one time step: features, edge sets, pooled levels, targets and loss masks."""
+                 contact_radius: float) -> GraphSample:
+    """Graph arrays of one time step: features, edge sets, pooled levels, targets and loss masks.
+
+    Args:
+        topo: the mesh's static part; mesh_pos [N, d] rest positions; x_t [N, d] current positions;
+        x_next [N, d] next positions (read at kinematic nodes as their prescribed motion, and for
+        the targets); contact_radius: absolute element-node contact radius."""
+    if topo.mesh_pos is not None and topo.mesh_pos.shape == mesh_pos.shape and np.array_equal(topo.mesh_pos, mesh_pos):
+        rest = topo.rest_edge_attr
+    else:  # a topology built from other rest positions: recompute the rest geometry
+        rest = {}
     kinematic = np.isin(topo.node_type, KINEMATIC_TYPES)
     motion = np.where(kinematic[:, None], x_next - x_t, 0.0)
     onehot = np.eye(NUM_NODE_TYPES, dtype=np.float32)[topo.node_type]
@@ -114,25 +148,20 @@ def build_sample(topo: MeshTopology, mesh_pos: np.ndarray, x_t: np.ndarray, x_ne
     e_next = element_positions(x_next, topo.cells)
     contact = contact_edges(e_t, topo.body, contact_radius)
     elem_kinematic = kinematic[topo.cells].all(axis=1)
-    sample = {
-        "x_mesh": np.concatenate([onehot, x_t - mesh_pos, motion], axis=1).astype(np.float32),
-        "x_elem": np.concatenate([topo.lame, e_t - e_0], axis=1).astype(np.float32),
-        "edges": {
-            "mm": topo.mm, "ee": topo.ee, "contact": contact, "me": topo.me, "em": topo.me[::-1].copy(),
+    em = topo.me[::-1].copy()
+    return GraphSample(
+        x_mesh=np.concatenate([onehot, x_t - mesh_pos, motion], axis=1).astype(np.float32),
+        x_elem=np.concatenate([topo.lame, e_t - e_0], axis=1).astype(np.float32),
+        edge_sets={
+            "mm": EdgeSet(topo.mm, edge_features(topo.mm, x_t, x_t, mesh_pos, mesh_pos, rest.get("mm"))),
+            "ee": EdgeSet(topo.ee, edge_features(topo.ee, e_t, e_t, e_0, e_0, rest.get("ee"))),
+            "contact": EdgeSet(contact, edge_features(contact, e_t, e_t, e_0, e_0)),
+            "me": EdgeSet(topo.me, edge_features(topo.me, x_t, e_t, mesh_pos, e_0, rest.get("me"))),
+            "em": EdgeSet(em, edge_features(em, e_t, x_t, e_0, mesh_pos, rest.get("em"))),
         },
-        "edge_attr": {
-            "mm": edge_features(topo.mm, x_t, x_t, mesh_pos, mesh_pos),
-            "ee": edge_features(topo.ee, e_t, e_t, e_0, e_0),
-            "contact": edge_features(contact, e_t, e_t, e_0, e_0),
-            "me": edge_features(topo.me, x_t, e_t, mesh_pos, e_0),
-            "em": edge_features(topo.me[::-1], e_t, x_t, e_0, mesh_pos),
-        },
-        "levels": pooled_levels(np.concatenate([topo.ee, contact], axis=1), topo.hierarchy),
-        "target_mesh": (x_next - x_t).astype(np.float32),
-        "target_elem": (e_next - e_t).astype(np.float32),
-        "mask_mesh": ~kinematic,
-        "mask_elem": ~elem_kinematic,
-        "num_mesh": topo.num_mesh,
-        "num_elem": topo.num_elem,
-    }
-    return sample
+        levels=pooled_levels(np.concatenate([topo.ee, contact], axis=1), topo.hierarchy),
+        target_mesh=(x_next - x_t).astype(np.float32),
+        target_elem=(e_next - e_t).astype(np.float32),
+        mask_mesh=~kinematic,
+        mask_elem=~elem_kinematic,
+    )

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import torch
 
-from .batch import EDGE_SETS
+from .records import EDGE_SETS, GraphSample
 
 
-def to_hetero_data(sample: dict):
+def to_hetero_data(sample: GraphSample):
     """A graph sample of :func:`sgunet.graph.hetero.build_sample` as a PyG ``HeteroData``.
 
     Node types ``mesh`` (x [N, F_M], y = Delta x [N, d], train_mask [N]) and ``elem`` (x [C, F_E],
@@ -20,11 +20,11 @@ def to_hetero_data(sample: dict):
         raise ImportError("to_hetero_data needs PyTorch Geometric: pip install 'sgunet[pyg]'") from exc
     data = HeteroData()
     for node, suffix in (("mesh", "mesh"), ("elem", "elem")):
-        data[node].x = torch.from_numpy(sample[f"x_{suffix}"])
-        data[node].y = torch.from_numpy(sample[f"target_{suffix}"])
-        data[node].train_mask = torch.from_numpy(sample[f"mask_{suffix}"])
+        data[node].x = torch.from_numpy(getattr(sample, f"x_{suffix}"))
+        data[node].y = torch.from_numpy(getattr(sample, f"target_{suffix}"))
+        data[node].train_mask = torch.from_numpy(getattr(sample, f"mask_{suffix}"))
     for name, (src, tgt) in EDGE_SETS.items():
         store = data[src, name, tgt]
-        store.edge_index = torch.from_numpy(sample["edges"][name].astype("int64"))
-        store.edge_attr = torch.from_numpy(sample["edge_attr"][name])
+        store.edge_index = torch.from_numpy(sample.edge_sets[name].index.astype("int64"))
+        store.edge_attr = torch.from_numpy(sample.edge_sets[name].features)
     return data

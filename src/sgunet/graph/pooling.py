@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .records import PooledLevel
+
 
 def _check_ratio(ratio) -> int:
     if int(ratio) != ratio or ratio < 1:
@@ -128,13 +130,12 @@ def build_hierarchy(edge_index: np.ndarray, num_nodes: int, ratios, material=Non
     return levels
 
 
-def pooled_levels(edge_index: np.ndarray, hierarchy: list[np.ndarray]) -> list[dict]:
+def pooled_levels(edge_index: np.ndarray, hierarchy: list[np.ndarray]) -> list[PooledLevel]:
     """For a (possibly time-dependent) level-0 edge list, the coarse edges and edge maps of each stage."""
     out = []
     edges = np.asarray(edge_index, np.int64)
     for clusters in hierarchy:
         coarse, edge_map = coarsen_edges(edges, clusters)
-        out.append({"clusters": clusters, "num_coarse": int(clusters.max()) + 1, "edge_map": edge_map,
-                    "coarse_edge_index": coarse})
+        out.append(PooledLevel(clusters, int(clusters.max()) + 1, edge_map, coarse))
         edges = coarse
     return out

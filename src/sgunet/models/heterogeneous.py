@@ -9,9 +9,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ..graph.records import EDGE_SETS
 from .layers import MLP, GraphNetBlock, Processor
 
-EDGE_INPUTS = ("mm", "ee", "contact", "me", "em")
+EDGE_INPUTS = tuple(EDGE_SETS)
 
 
 def feature_sizes(dim: int, num_node_types: int = 4) -> dict:
@@ -38,10 +39,10 @@ class Encoder(nn.Module):
         e = {k: self.edge_mlps[k](inputs["edge_attr"][k]) for k in EDGE_INPUTS}
         h_mesh = self.mesh_mlp(inputs["x_mesh"])
         h_elem = self.elem_mlp(inputs["x_elem"])
-        h_mesh, _ = self.mesh_processor(h_mesh, batch.edges["mm"], e["mm"])
+        h_mesh, _ = self.mesh_processor(h_mesh, batch.edge_sets["mm"].index, e["mm"])
         e_elem = torch.cat([e["ee"], e["contact"]], dim=0)
         h_elem, e_elem = self.elem_processor(h_elem, batch.elem_edge_index, e_elem)
-        h_elem, _ = self.mesh_to_elem((h_mesh, h_elem), batch.edges["me"], e["me"])
+        h_elem, _ = self.mesh_to_elem((h_mesh, h_elem), batch.edge_sets["me"].index, e["me"])
         return h_mesh, h_elem, e_elem, e["em"]
 
 
@@ -57,7 +58,7 @@ class Decoder(nn.Module):
     def forward(self, batch, h_mesh, h_elem, e_em):
         """-> (normalised Delta x of mesh nodes [N, d], of element nodes [C, d])."""
         out_elem = self.elem_mlp(h_elem)
-        h_mesh, _ = self.elem_to_mesh(h_elem, h_mesh, batch.edges["em"], e_em)
+        h_mesh, _ = self.elem_to_mesh(h_elem, h_mesh, batch.edge_sets["em"].index, e_em)
         return self.mesh_mlp(h_mesh), out_elem
 
 

@@ -34,13 +34,13 @@ class GUnet(nn.Module):
         for down, level in zip(self.down_processors, levels):
             h, e = down(h, edge_index, e)
             skips.append((h, e, edge_index))
-            h = scatter_mean(h, level["clusters"], level["num_coarse"])
-            valid = level["edge_map"] >= 0
-            e = scatter_mean(e[valid], level["edge_map"][valid], level["coarse_edge_index"].shape[1])
-            edge_index = level["coarse_edge_index"]
+            h = scatter_mean(h, level.clusters, level.num_coarse)
+            valid = level.edge_map >= 0
+            e = scatter_mean(e[valid], level.edge_map[valid], level.coarse_edge_index.shape[1])
+            edge_index = level.coarse_edge_index
         h, _ = self.bottom(h, edge_index, e)
         for up, level, (h_skip, e_skip, ei) in reversed(list(zip(self.up_processors, levels, skips))):
-            h = h_skip + h[level["clusters"]]
+            h = h_skip + h[level.clusters]
             h, _ = up(h, ei, e_skip)
         return h
 

@@ -7,6 +7,8 @@ from collections import OrderedDict
 import numpy as np
 import torch
 
+import scipy.sparse as sp
+
 from ..data.splits import select_fraction
 from ..data.storage import DataError, TrajectoryStore
 from ..graph.hetero import KINEMATIC_TYPES, build_topology, build_sample
@@ -30,6 +32,11 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             nearby step t' in [t - K, t + K] (kinematic nodes stay at t) before the Gaussian noise: an
             equilibrium state that lags behind or runs ahead of the obstacle, the kind of smooth, large
             error a rollout accumulates; the target x^{t+1} - input teaches the model to catch up.
+        smooth_noise_std: > 0 adds, after the Gaussian noise, a spatially smooth displacement field to
+            the normal nodes: white noise averaged ``smooth_noise_hops`` times over the mesh edges
+            (zero on kinematic nodes, so it fades towards clamps), rescaled to an RMS drawn uniformly
+            from [0, smooth_noise_std]. A rollout's error is smooth like this, not per-node white; the
+            target x^{t+1} - input teaches the model to pull such drift back to equilibrium.
         cache_mb: loaded trajectories are kept up to this many MB (least recently used dropped first;
             the static topology of every trajectory stays: it is small and costly to rebuild).
         fraction: keep 1/fraction of the trajectories (seeded).
@@ -40,7 +47,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
-                 contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0):
+                 contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0,
+                 smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -51,7 +59,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
         self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
         self.time_noise = int(time_noise)
-        self._radius, self._topo = {}, {}
+        self.smooth_noise_std, self.smooth_noise_hops = float(smooth_noise_std), int(smooth_noise_hops)
+        self._radius, self._topo, self._smoother = {}, {}, {}
         self._traj: OrderedDict[int, dict] = OrderedDict()
         self.cache_bytes, self._cached_bytes = int(cache_mb * 2 ** 20), 0
         entries = {sp: self.store.split_entries(sp) for sp in {sp for sp, _ in self.items}}
@@ -103,7 +112,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         Gaussian noise; see the class arguments)."""
         world = self.trajectory(k)["world_pos"]
         x_t = world[t].astype(np.float64)
-        if self.noise_std <= 0 and self.time_noise <= 0:
+        if self.noise_std <= 0 and self.time_noise <= 0 and self.smooth_noise_std <= 0:
             return x_t
         rng = np.random.default_rng(noise_seed)
         normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
@@ -112,7 +121,28 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             x_t[normal] = world[other][normal]
         if self.noise_std > 0:
             x_t = x_t + rng.normal(0.0, self.noise_std, x_t.shape) * normal[:, None]
+        if self.smooth_noise_std > 0:
+            x_t = x_t + self.smooth_noise(k, rng)
         return x_t  # the target x^{t+1} - x_t then corrects the noise
+
+    def smooth_noise(self, k: int, rng: np.random.Generator) -> np.ndarray:
+        """Smooth random displacement of trajectory k's normal nodes [N, d] (see ``smooth_noise_std``)."""
+        topo = self.topology(k)
+        if k not in self._smoother:
+            n = topo.num_mesh
+            normal = (~np.isin(topo.node_type, KINEMATIC_TYPES)).astype(np.float64)
+            adjacency = sp.coo_matrix((np.ones(topo.mm.shape[1]), (topo.mm[1], topo.mm[0])), shape=(n, n)).tocsr()
+            adjacency = adjacency + sp.identity(n, format="csr")
+            # row-normalised averaging, then zeroed on kinematic nodes: a Dirichlet condition there
+            average = sp.diags(normal / np.asarray(adjacency.sum(axis=1)).ravel()) @ adjacency
+            self._smoother[k] = (average.tocsr(), normal)
+        average, normal = self._smoother[k]
+        field = rng.normal(size=(topo.num_mesh, self.trajectory(k)["world_pos"].shape[-1]))
+        field *= normal[:, None]
+        for _ in range(self.smooth_noise_hops):
+            field = average @ field
+        rms = np.sqrt(np.mean(field[normal > 0] ** 2)) if normal.any() else 0.0
+        return field * (rng.uniform(0.0, self.smooth_noise_std) / rms) if rms > 0 else field
 
     def sample_at(self, k: int, x_t: np.ndarray, t: int) -> dict:
         """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t."""

@@ -13,9 +13,11 @@ from .rollout import rollout_many, score_rollout
 from .simulator import LearnedSimulator
 
 
-def load_run(run: Path, which: str = "best", device: str | None = "auto", precision: str | None = None):
+def load_run(run: Path, which: str = "best", device: str | None = "auto", precision: str | None = None,
+             compile: bool = False):
     """The simulator of a run folder's ``best``/``last`` checkpoint (or a checkpoint file) on
-    ``device``, in ``precision`` (default: the one it was trained in), and its config."""
+    ``device``, in ``precision`` (default: the one it was trained in), compiled if asked
+    (:meth:`LearnedSimulator.compile`), and its config."""
     path = run / f"{which}.pt" if run.is_dir() else run
     state = load_checkpoint(path)
     cfg = state["config"]
@@ -25,7 +27,7 @@ def load_run(run: Path, which: str = "best", device: str | None = "auto", precis
     sim.load_state_dict(state["model"])
     sim.to(resolve_device(device))
     sim.eval()
-    return sim, cfg
+    return (sim.compile() if compile else sim), cfg
 
 
 SERIES_KEYS = ("trajectory", "rmse_per_step", "prediction")
@@ -33,14 +35,14 @@ SERIES_KEYS = ("trajectory", "rmse_per_step", "prediction")
 
 def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None, items=None,
                  keep_predictions: bool = False, device: str | None = "auto", precision: str | None = None,
-                 batch: int = 1) -> dict:
+                 batch: int = 1, compile: bool = False) -> dict:
     """Rollout metrics of ``run``'s checkpoint on ``split`` (or on explicit ``items``): per trajectory,
     mean ± std of every scalar, and the mean RMSE per step (``rmse_per_step`` [T-1], root of the
     mean squared error over trajectories). With ``keep_predictions`` each per-trajectory record keeps
     its rollout [T, N, d] (for pictures, without rolling out again). ``batch`` trajectories are
     rolled out together, one batched forward per step (``rollout_s_per_step`` is then the batch's
-    time per step divided by the number of trajectories in it)."""
-    sim, cfg = load_run(Path(run), which, device, precision)
+    time per step divided by the number of trajectories in it). ``compile``: see :func:`load_run`."""
+    sim, cfg = load_run(Path(run), which, device, precision, compile)
     ds = dataset_for(cfg, data, split, items=items, allow_discontinuous=True)
     per = []
     count = len(ds.items) if limit is None else min(limit, len(ds.items))

@@ -131,6 +131,8 @@ class _Optimisation:
         self.simulator = LearnedSimulator(cfg["model"], tc.get("loss_on_elements", True), tc["precision"])
         self.regularizer, self.report = prepare(self.simulator) if prepare is not None else (None, None)
         self.simulator.to(device)
+        if tc.get("compile", False):
+            self.simulator.compile()
         if self.regularizer is not None:
             self.regularizer.to(device)
         self.optimizer = torch.optim.Adam(self.simulator.parameters(), lr=tc["lr"])
@@ -229,7 +231,8 @@ def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | No
         out.mkdir(parents=True, exist_ok=True)
     run = _Optimisation(cfg, prepare, run_device)
     train_set = dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0),
-                            time_noise=dc.get("time_noise", 0), fraction=fraction, seed=seed,
+                            time_noise=dc.get("time_noise", 0), smooth_noise_std=dc.get("smooth_noise_std", 0.0),
+                            smooth_noise_hops=dc.get("smooth_noise_hops", 16), fraction=fraction, seed=seed,
                             items=splits.get("train"))
     valid_set = dataset_for(cfg, data_dir, "valid", items=splits.get("valid"))
     if resume and (out / "last.pt").exists():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ..graph.batch import EDGE_SETS
+from ..graph.records import EDGE_SETS
 
 
 class Normalizer(nn.Module):
@@ -58,4 +58,4 @@ class GraphNormalizers(nn.Module):
 
     def inputs(self, batch, accumulate: bool = False) -> dict:
         return {"x_mesh": self.mesh(batch.x_mesh, accumulate), "x_elem": self.elem(batch.x_elem, accumulate),
-                "edge_attr": {k: self.edges[k](v, accumulate) for k, v in batch.edge_attr.items()}}
+                "edge_attr": {k: self.edges[k](es.features, accumulate) for k, es in batch.edge_sets.items()}}

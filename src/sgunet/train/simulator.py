@@ -1,6 +1,8 @@
 """A model plus its normalisers: the loss of appendix C.2 and the next-step prediction."""
 from __future__ import annotations
 
+import logging
+
 import torch
 from torch import nn
 
@@ -9,6 +11,8 @@ from ..graph.hetero import displacement_columns
 from ..models import build_model
 from ..models.heterogeneous import feature_sizes
 from .device import autocast, check_precision
+
+log = logging.getLogger(__name__)
 
 
 class LearnedSimulator(nn.Module):
@@ -25,6 +29,16 @@ class LearnedSimulator(nn.Module):
         self.precision = check_precision(precision)
         self.hidden_columns = [] if model_cfg.get("node_displacement", True) else \
             list(displacement_columns(model_cfg["dim"]).items())
+        # kept out of the module tree (and so out of state_dict): the compiled view shares the weights
+        object.__setattr__(self, "_compiled", None)
+
+    def compile(self) -> "LearnedSimulator":
+        """Run the model through ``torch.compile`` (Inductor) from now on, with dynamic shapes
+        because contact edges change every step. Compiling happens at the first call (minutes on a
+        CPU); if it fails there (no C++ compiler, an op Inductor cannot lower) the simulator logs
+        why and stays eager. Weights, checkpoints and results are those of the eager model."""
+        object.__setattr__(self, "_compiled", torch.compile(self.model, dynamic=True))
+        return self
 
     @property
     def device(self) -> torch.device:
@@ -39,6 +53,13 @@ class LearnedSimulator(nn.Module):
 
     def _model(self, batch, inputs):
         with autocast(self.device, self.precision):
+            if self._compiled is not None:
+                try:
+                    pred_mesh, pred_elem = self._compiled(batch, inputs)
+                    return pred_mesh.float(), pred_elem.float()
+                except Exception as err:  # noqa: BLE001 - any compiler failure falls back to eager
+                    log.warning("torch.compile failed, running eager: %s", str(err).splitlines()[0][:200])
+                    object.__setattr__(self, "_compiled", None)
             pred_mesh, pred_elem = self.model(batch, inputs)
         return pred_mesh.float(), pred_elem.float()
 
