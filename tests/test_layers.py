@@ -60,3 +60,26 @@ def test_imports_flow_one_way(module):
 def test_every_module_is_in_a_layer():
     assert all(_top(p) in LEVEL or p.name == "__init__.py" for p in SRC.rglob("*.py")), \
         [str(p) for p in SRC.rglob("*.py") if _top(p) not in LEVEL]
+
+
+def test_every_public_definition_has_a_docstring_and_annotations():
+    """Public classes and functions of ``src/sgunet`` say what they do and what they take and give."""
+    import ast
+
+    missing = []
+    for path in sorted(SRC.rglob("*.py")):
+        def visit(node, prefix=""):
+            for n in ast.iter_child_nodes(node):
+                if not isinstance(n, (ast.ClassDef, ast.FunctionDef)) or n.name.startswith("_"):
+                    continue
+                where = f"{path.relative_to(SRC)}:{n.lineno} {prefix}{n.name}"
+                if not ast.get_docstring(n):
+                    missing.append(f"{where}: no docstring")
+                if isinstance(n, ast.ClassDef):
+                    visit(n, f"{prefix}{n.name}.")
+                    continue
+                args = [a for a in n.args.args + n.args.kwonlyargs if a.arg not in ("self", "cls")]
+                if any(a.annotation is None for a in args) or n.returns is None:
+                    missing.append(f"{where}: incomplete annotations")
+        visit(ast.parse(path.read_text()))
+    assert not missing, "\n".join(missing)

@@ -20,7 +20,8 @@ def _setup_logging(out: Path | None = None, verbose: bool = False):
 
 
 # ------------------------------------------------------------------ info
-def cmd_info(args):
+def cmd_info(args: argparse.Namespace) -> int | None:
+    """Print a config's parameter count, receptive field and message-passing steps (next to Table 1's)."""
     from .config import load_config
     from .models import build_model, parameter_count, receptive_field
     from .models.factory import message_passing_steps
@@ -48,7 +49,8 @@ def _parse_counts(args):
     return default_split_counts(args.scenario, args.num)
 
 
-def cmd_generate(args):
+def cmd_generate(args: argparse.Namespace) -> int | None:
+    """Generate FEA trajectories of a scenario into a data set folder (resumable)."""
     from .data.generate import generate
 
     out = Path(args.out)
@@ -75,7 +77,8 @@ def _stored_position(args) -> tuple[str, int]:
     return split[args.traj]
 
 
-def cmd_export(args):
+def cmd_export(args: argparse.Namespace) -> int | None:
+    """Write one stored trajectory as XDMF or VTK for ParaView."""
     from .data.export import export_trajectory
     from .data.storage import TrajectoryStore
 
@@ -84,7 +87,8 @@ def cmd_export(args):
         print(p)
 
 
-def cmd_convert(args):
+def cmd_convert(args: argparse.Namespace) -> int | None:
+    """Convert a DeepMind (TFRecord) or GGNS (pickle) data set into the sgunet HDF5 format."""
     from .data.formats import convert
 
     print(json.dumps(convert(args.source, args.out, args.format, overwrite=args.overwrite), indent=2))
@@ -104,12 +108,14 @@ def _train_common(args, prepare=None):
     return summary
 
 
-def cmd_train(args):
+def cmd_train(args: argparse.Namespace) -> int | None:
+    """Train a model from scratch on a data set."""
     _train_common(args)
     return 0
 
 
-def cmd_finetune(args):
+def cmd_finetune(args: argparse.Namespace) -> int | None:
+    """Train a model initialised from a pre-trained checkpoint (transfer mapping, optional L2-SP)."""
     from .config import load_config
     from .train.finetune import make_prepare
     from .transfer.mapping import format_report
@@ -129,7 +135,8 @@ def cmd_finetune(args):
 
 
 # ------------------------------------------------------------------ evaluation
-def cmd_evaluate(args):
+def cmd_evaluate(args: argparse.Namespace) -> int | None:
+    """Roll a run's checkpoint out on a split and report the RMSE next to the trivial predictors."""
     from .train.evaluate import evaluate_run
 
     result = evaluate_run(args.run, args.data, args.split, args.checkpoint, args.steps, args.limit,
@@ -142,7 +149,8 @@ def cmd_evaluate(args):
         print(f"{k:20s} {v['mean']:.6g} ± {v['std']:.2g}  (n={v['n']})")
 
 
-def cmd_render(args):
+def cmd_render(args: argparse.Namespace) -> int | None:
+    """Pictures of rollouts against the ground truth, and the error against rollout step."""
     import numpy as np
 
     from .data.export import export_trajectory
@@ -181,7 +189,8 @@ def cmd_render(args):
                           extra_point_data={"error": first - truth_rows["world_pos"]})
 
 
-def cmd_experiment(args):
+def cmd_experiment(args: argparse.Namespace) -> int | None:
+    """Run (or resume) an experiment grid, then write its table and plots."""
     from .experiment import load_spec, run_experiment, summarize
 
     spec = load_spec(args.spec)
@@ -193,14 +202,16 @@ def cmd_experiment(args):
     print(f"{len(done)} runs finished; table: {Path(spec['out']) / 'table.md'}")
 
 
-def cmd_demo(args):
+def cmd_demo(args: argparse.Namespace) -> int | None:
+    """The README's main job: generate 2D plates, train SguNet and MGN, evaluate and render."""
     from .demo import run_demo
 
     run_demo(Path(args.out), minutes=args.minutes, device=args.device)
 
 
 # ------------------------------------------------------------------ parser
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sgunet`` command line: one sub-command per task."""
     p = argparse.ArgumentParser(prog="sgunet", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -312,7 +323,9 @@ def _add_engine_options(s, precision: bool = True) -> None:
                        help="model arithmetic: bf16 autocast for the MLPs (default: the config's, fp32)")
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of ``sgunet``: parse, run the sub-command and exit with its code; known errors
+    become a one-line message and exit code 2."""
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     # section.key=value overrides may also follow the options (argparse takes them only before)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from pathlib import Path
 
 import yaml
@@ -54,7 +55,7 @@ def check_keys(cfg: dict, source: str) -> None:
                                  f"(known in '{section}': {', '.join(sorted(keys))})")
 
 
-def load_config(name_or_path: str, overrides=()) -> dict:
+def load_config(name_or_path: str, overrides: Sequence[str] = ()) -> dict:
     """The config file (a path or a shipped name) with ``section.key=value`` overrides, checked."""
     path = resolve_config_path(name_or_path)
     cfg = yaml.safe_load(path.read_text())
@@ -66,7 +67,7 @@ def load_config(name_or_path: str, overrides=()) -> dict:
     return cfg
 
 
-def apply_overrides(cfg: dict, overrides) -> dict:
+def apply_overrides(cfg: dict, overrides: Sequence[str]) -> dict:
     """``["train.steps=100", "model.ratios=[2,2]"]`` -> a new dict with those values (YAML-parsed)."""
     cfg = copy.deepcopy(cfg)
     for item in overrides:

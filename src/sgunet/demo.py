@@ -30,6 +30,8 @@ def _train_one(args):
 
 
 def run_demo(out: Path, minutes: float = 8.0, steps: int = DEMO_STEPS, device: str = "auto") -> Path:
+    """Generate 2D plates, train SguNet and MGN side by side within ``minutes``, evaluate both next to
+    the trivial predictors and render; returns the report's path."""
     from .data.generate import generate
     from .data.storage import TrajectoryStore
     from .parallel import spawn_pool

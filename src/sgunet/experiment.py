@@ -25,7 +25,8 @@ log = logging.getLogger(__name__)
 METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "uniform": "Fine-tuned (uni)"}
 
 
-def load_spec(path) -> dict:
+def load_spec(path: str | Path) -> dict:
+    """An experiment spec (YAML), checked for the keys every spec needs."""
     spec = yaml.safe_load(Path(path).read_text())
     for key in ("name", "data", "out", "runs_dir", "models", "steps", "grid"):
         if key not in spec:
@@ -118,7 +119,7 @@ def ensure_data(spec: dict, workers: int) -> None:
         raise RuntimeError(f"{spec['data']}: {summary['failed']} trajectories could not be generated")
 
 
-def run_experiment(spec_path, jobs: int = 2, only: str | None = None, device: str | None = None,
+def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None, device: str | None = None,
                    precision: str | None = None) -> list[str]:
     """Generate missing data, then run every unfinished run of the spec, ``jobs`` at a time."""
     spec = load_spec(spec_path)
@@ -161,7 +162,8 @@ def _fmt(values) -> str:
     return f"{v.mean():.4g} ± {std:.2g} (n={len(v)})"
 
 
-def summarize(spec_path) -> Path:
+def summarize(spec_path: str | Path) -> Path:
+    """Table (mean ± std, p-values) and plots of the finished runs of a spec; returns the table's path."""
     from .viz.render import validation_curves
 
     spec = load_spec(spec_path)

@@ -25,8 +25,8 @@ def signed_volumes(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.linalg.det(edges) / (2.0 if d == 2 else 6.0)
 
 
-def validate_mesh(points, cells, source: str | None = None, field_points="mesh_pos",
-                  field_cells="cells", rel_tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+def validate_mesh(points: np.ndarray, cells: np.ndarray, source: str | None = None, field_points: str = "mesh_pos",
+                  field_cells: str = "cells", rel_tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
     """Check a mesh and return ``(points [N,d] float64, cells [C,d+1] int64)``.
 
     Raises :class:`MeshError` naming the field for: an empty mesh, wrong shapes, NaN/inf positions,
@@ -113,5 +113,6 @@ def cell_adjacency(cells: np.ndarray) -> np.ndarray:
 
 
 def mean_edge_length(points: np.ndarray, cells: np.ndarray) -> float:
+    """Mean length of the unique cell edges of a mesh (points [N, d], cells [C, d+1])."""
     e = cell_edges(cells)
     return float(np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1).mean())

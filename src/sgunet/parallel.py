@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
+import multiprocessing.pool
+from collections.abc import Iterator
 import signal
 import sys
 
 
 @contextlib.contextmanager
-def spawn_pool(workers: int, **kwargs):
+def spawn_pool(workers: int, **kwargs) -> Iterator[mp.pool.Pool]:
     """``multiprocessing`` pool (spawn: safe with torch and gmsh). A SIGTERM (job scheduler, ``kill``)
     becomes ``SystemExit(143)``, so leaving the ``with`` terminates the workers instead of orphaning them."""
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))

@@ -15,7 +15,7 @@ def _points3(x: np.ndarray) -> np.ndarray:
     return np.pad(x, ((0, 0), (0, 3 - x.shape[1]))) if x.shape[1] < 3 else x
 
 
-def export_trajectory(traj: dict, out, fmt: str = "xdmf", extra_point_data: dict | None = None) -> list[Path]:
+def export_trajectory(traj: dict, out: str | Path, fmt: str = "xdmf", extra_point_data: dict | None = None) -> list[Path]:
     """Write ``traj`` (storage fields) to ``out`` (.xdmf file or a folder of .vtu files).
 
     Point data: displacement, node_type (+ ``extra_point_data`` {name: [T, N, k]}); cell data:

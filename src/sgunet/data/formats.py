@@ -14,6 +14,7 @@ import json
 import os
 import pickle
 import struct
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import google_crc32c
@@ -29,12 +30,13 @@ def crc32c(data: bytes) -> int:
 
 
 def masked_crc32c(data: bytes) -> int:
+    """TFRecord's masked CRC-32C of ``data``."""
     crc = crc32c(data)
     return (((crc >> 15) | (crc << 17)) + 0xA282EAD8) & 0xFFFFFFFF
 
 
 # ------------------------------------------------------------------ TFRecord framing
-def iter_tfrecord(path):
+def iter_tfrecord(path: str | Path) -> Iterator[bytes]:
     """Records of a TFRecord file one at a time (memory: one record); raises :class:`DataError`
     on truncation or a bad CRC, naming the file, the record and the byte offset."""
     path = Path(path)
@@ -121,7 +123,7 @@ def _read_json(path: Path) -> dict:
         raise DataError(f"{path}: not valid JSON ({exc})") from exc
 
 
-def deepmind_features(root) -> dict:
+def deepmind_features(root: str | Path) -> dict:
     """The ``features`` of a DeepMind ``meta.json``, checked: every feature needs ``shape`` and ``dtype``."""
     meta_path = Path(root) / "meta.json"
     if not meta_path.is_file():
@@ -144,7 +146,7 @@ def deepmind_features(root) -> dict:
     return features
 
 
-def read_deepmind(root, split: str):
+def read_deepmind(root: str | Path, split: str) -> Iterator[dict]:
     """Yield trajectories (dicts of arrays per ``meta.json``) of ``{root}/{split}.tfrecord``, one
     record at a time."""
     root = Path(root)
@@ -205,7 +207,7 @@ def _ggns_pickles(source: Path) -> list[tuple[str, Path]]:
     return found
 
 
-def read_ggns(source):
+def read_ggns(source: str | Path) -> Iterator[tuple[str, dict]]:
     """Yield (split, trajectory dict) of a GGNS pickle (a list -> split train, or a dict split ->
     list) or of a folder of ``*_{train,eval,test}.pkl`` (eval -> valid)."""
     for forced, path in _ggns_pickles(Path(source)):
@@ -263,7 +265,8 @@ def ggns_to_trajectory(t: dict, young: float = 5000.0) -> dict:
             "lame": lame, "attrs": {"source": "ggns", "poisson": nu}}
 
 
-def convert(source, out, fmt: str, splits=("train", "valid", "test"), overwrite: bool = False) -> dict:
+def convert(source: str | Path, out: str | Path, fmt: str, splits: Sequence[str] = ("train", "valid", "test"),
+            overwrite: bool = False) -> dict:
     """Convert a DeepMind folder, a GGNS pickle or a folder of GGNS pickles into an sgunet HDF5 data
     set at ``out``; returns {split: count}.
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import time
 import traceback
+from pathlib import Path
 
 import numpy as np
 
@@ -26,6 +27,7 @@ def default_split_counts(scenario: str, num: int) -> dict[str, int]:
 
 
 def task_seed(base_seed: int, split: str, index: int, attempt: int) -> int:
+    """Seed of one simulation attempt: fixed by (base seed, split, index, attempt), so runs resume and reproduce."""
     code = SPLIT_CODES.get(split, sum(map(ord, split)))
     return int(np.random.SeedSequence([base_seed, code, index, attempt]).generate_state(1)[0])
 
@@ -87,7 +89,7 @@ def _ray_results(tasks, address, workers):
         yield ray.get(done[0])
 
 
-def generate(scenario: str, out, counts: dict[str, int], seed: int = 0, workers: int = 1, backend: str = "local",
+def generate(scenario: str, out: str | Path, counts: dict[str, int], seed: int = 0, workers: int = 1, backend: str = "local",
              steps: int | None = None, options: dict | None = None, ray_address: str | None = None,
              progress: bool = True) -> dict:
     """Generate ``counts`` = {split: number} trajectories into ``out``; returns a summary dict."""

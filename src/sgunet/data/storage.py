@@ -131,6 +131,7 @@ class TrajectoryStore:
         _atomic_write_text(self.meta_path, json.dumps(self.meta, indent=2, sort_keys=True))
 
     def update_meta(self, **entries) -> None:
+        """Set top-level ``meta.json`` entries (written atomically)."""
         self.meta.update(entries)
         self._write_meta()
 
@@ -144,6 +145,7 @@ class TrajectoryStore:
         return sum(len(s["trajectories"]) for s in self.meta["splits"].values())
 
     def existing(self, split: str) -> set[int]:
+        """Indices of ``split`` already stored (what a resumed generation skips)."""
         return {e["index"] for e in self.meta["splits"].get(split, {}).get("trajectories", [])}
 
     # ---------------------------------------------------------------- writing

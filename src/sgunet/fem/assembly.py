@@ -35,6 +35,7 @@ class SparsePattern:
         return np.searchsorted(self._keys, (r * self.num_dofs + c).ravel()).reshape(len(nodes), d, d)
 
     def data(self, cell_matrices: np.ndarray) -> np.ndarray:
+        """Values of the assembled matrix in pattern order from per-cell matrices [C, k, k]."""
         return np.bincount(self.cell_map, weights=cell_matrices.ravel(), minlength=len(self.rows))
 
     def set_free(self, free: np.ndarray) -> None:
@@ -52,5 +53,6 @@ class SparsePattern:
         self._ff_perm = keep[(skeleton.data - 1).astype(np.int64)]
 
     def free_matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        """The free-free block of the matrix with pattern values ``data`` (layout from :meth:`set_free`)."""
         nf = len(self.free_dofs)
         return sp.csr_matrix((data[self._ff_perm], self._ff_indices, self._ff_indptr), shape=(nf, nf))

@@ -21,6 +21,8 @@ import scipy.sparse as sp
 
 @dataclass
 class NodeBlocks:
+    """Hessian of a contact term as d x d blocks on the diagonal of some nodes (cheap to assemble)."""
+
     nodes: np.ndarray  # [n]
     blocks: np.ndarray  # [n, d, d]
 
@@ -33,7 +35,9 @@ class Capsule:
     def __init__(self, a, b, radius: float):
         self.a, self.b, self.radius = np.asarray(a, float), np.asarray(b, float), float(radius)
 
-    def signed_distance(self, x: np.ndarray, offset: np.ndarray):
+    def signed_distance(self, x: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(signed distance [n] (< 0 inside), outward unit normal [n, d]) of points x [n, d] to the
+        capsule translated by ``offset`` [d]."""
         a, b = self.a + offset, self.b + offset
         ab = b - a
         denom = float(ab @ ab)
@@ -56,11 +60,13 @@ class RigidObstacle:
         phi, normal = self.shape.signed_distance(x[self.candidates], self.offset)
         return -phi, normal  # penetration > 0 inside
 
-    def energy(self, x):
+    def energy(self, x: np.ndarray) -> float:
+        """Penalty energy at positions x [N, d]."""
         p = np.maximum(self._gap(x)[0], 0.0)
         return 0.5 * self.stiffness * float(p @ p)
 
-    def gradient_hessian(self, x):
+    def gradient_hessian(self, x: np.ndarray) -> tuple[np.ndarray, NodeBlocks]:
+        """Gradient [N*d] and the Hessian as node blocks (outer products of the normals)."""
         pen, normal = self._gap(x)
         g = np.zeros(x.size)
         act = pen > 0
@@ -70,10 +76,12 @@ class RigidObstacle:
         np.add.at(g, dofs.ravel(), (-self.stiffness * pen[act, None] * n).ravel())
         return g, NodeBlocks(nodes, self.stiffness * np.einsum("vi,vj->vij", n, n))
 
-    def penetration(self, x) -> float:
+    def penetration(self, x: np.ndarray) -> float:
+        """Deepest penetration of a candidate node into the shape (0 if none)."""
         return float(max(0.0, self._gap(x)[0].max()))
 
-    def force(self, x) -> float:
+    def force(self, x: np.ndarray) -> float:
+        """Total contact force magnitude (sum of penalty forces)."""
         return self.stiffness * float(np.maximum(self._gap(x)[0], 0.0).sum())
 
 
@@ -86,17 +94,20 @@ class DirichletSpring:
         self.target = None
         self._dofs = (self.nodes[:, None] * dim + np.arange(dim)).ravel()
 
-    def energy(self, x):
+    def energy(self, x: np.ndarray) -> float:
+        """Spring energy at positions x [N, d]."""
         r = x[self.nodes] - self.target
         return 0.5 * self.stiffness * float((r * r).sum())
 
-    def gradient_hessian(self, x):
+    def gradient_hessian(self, x: np.ndarray) -> tuple[np.ndarray, NodeBlocks]:
+        """Gradient [N*d] and the Hessian as node blocks (k I)."""
         g = np.zeros(x.size)
         g[self._dofs] = self.stiffness * (x[self.nodes] - self.target).ravel()
         blocks = np.broadcast_to(self.stiffness * np.eye(self.dim), (len(self.nodes), self.dim, self.dim))
         return g, NodeBlocks(self.nodes, blocks)
 
-    def error(self, x) -> float:
+    def error(self, x: np.ndarray) -> float:
+        """Largest distance of a driven node from its target."""
         return float(np.abs(x[self.nodes] - self.target).max())
 
 
@@ -134,22 +145,27 @@ class IPCContact:
         c.build(self.mesh, v, self.dhat)
         return v, c
 
-    def energy(self, x):
+    def energy(self, x: np.ndarray) -> float:
+        """Barrier energy at positions x [N, d]."""
         v, c = self._collisions(x)
         return float(self.barrier(c, self.mesh, v))
 
-    def gradient_hessian(self, x):
+    def gradient_hessian(self, x: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
+        """Gradient [N*d] and PSD-projected Hessian [N*d, N*d] of the barrier."""
         v, c = self._collisions(x)
         g = np.asarray(self.mesh.to_full_dof(self.barrier.gradient(c, self.mesh, v))).ravel()
         h = self.barrier.hessian(c, self.mesh, v, self._ipc.PSDProjectionMethod.CLAMP)
         return g, sp.csr_matrix(self.mesh.to_full_dof(h))
 
-    def max_step(self, x0, x1) -> float:
+    def max_step(self, x0: np.ndarray, x1: np.ndarray) -> float:
+        """Largest fraction of the step x0 -> x1 that stays free of intersections (CCD)."""
         return float(self._ipc.compute_collision_free_stepsize(self.mesh, self.mesh.vertices(x0), self.mesh.vertices(x1)))
 
-    def intersects(self, x) -> bool:
+    def intersects(self, x: np.ndarray) -> bool:
+        """Whether any surfaces intersect at x."""
         return bool(self._ipc.has_intersections(self.mesh, self.mesh.vertices(x)))
 
-    def min_distance(self, x) -> float:
+    def min_distance(self, x: np.ndarray) -> float:
+        """Smallest distance between surface pairs within the barrier range (inf if none)."""
         v, c = self._collisions(x)
         return float(c.compute_minimum_distance(self.mesh, v)) if len(c) else float("inf")

@@ -68,6 +68,7 @@ class NeoHookean:
         return np.einsum("cai,caj->cij", x[self.cells], self.shape_grad)
 
     def min_det(self, x: np.ndarray) -> float:
+        """Smallest det F over the cells (<= 0: an inverted cell)."""
         return float(np.linalg.det(self.deformation_gradient(x)).min())
 
     # ---------------------------------------------------------------- energy and derivatives
@@ -83,6 +84,7 @@ class NeoHookean:
         return float(w @ self.volume)
 
     def first_piola(self, f: np.ndarray) -> np.ndarray:
+        """First Piola-Kirchhoff stress P(F) [C, d, d] of the Neo-Hookean energy."""
         f_inv_t = np.linalg.inv(f).transpose(0, 2, 1)
         ln_j = np.log(np.linalg.det(f))
         return self.mu[:, None, None] * (f - f_inv_t) + (self.lam * ln_j)[:, None, None] * f_inv_t
@@ -126,6 +128,7 @@ class NeoHookean:
 
     # ---------------------------------------------------------------- post-processing
     def cauchy_stress(self, x: np.ndarray) -> np.ndarray:
+        """Cauchy stress sigma = P F^T / J per cell [C, d, d] at x [N, d]."""
         f = self.deformation_gradient(x)
         p = self.first_piola(f)
         return np.einsum("cij,ckj->cik", p, f) / np.linalg.det(f)[:, None, None]

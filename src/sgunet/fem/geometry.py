@@ -1,13 +1,14 @@
 """Procedural CAD-like geometry and meshing with gmsh (OpenCASCADE kernel).
 
-Every builder takes a seeded ``numpy.random.Generator`` and returns ``(points, cells)`` of one body,
-meshed to a target element size. Parts: plates and blocks with holes, L-brackets, tubes, slotted
+Every builder returns ``(points, cells)`` of one body, meshed to a target element size; random
+shapes (``cad_part``) are seeded by an integer, so the same arguments always give the same mesh. Parts: plates and blocks with holes, L-brackets, tubes, slotted
 blocks, all with fillets; plus the rigid obstacles (disk, sphere, capsule actuator).
 """
 from __future__ import annotations
 
 import contextlib
 import threading
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -21,7 +22,8 @@ class GeometryError(RuntimeError):
 
 
 @contextlib.contextmanager
-def gmsh_model(name: str):
+def gmsh_model(name: str) -> Iterator:
+    """An initialised gmsh with a new model ``name`` (one at a time: gmsh is global), finalised after."""
     import gmsh
 
     with _GMSH_LOCK:
@@ -61,7 +63,7 @@ def _mesh_and_extract(gmsh, dim: int, size: float, optimize: bool, name: str):
 
 
 # ------------------------------------------------------------------ 2D
-def trapezoid_plate(bottom: float, top: float, height: float, size: float):
+def trapezoid_plate(bottom: float, top: float, height: float, size: float) -> tuple[np.ndarray, np.ndarray]:
     """Trapezoid with its bottom edge on y = 0, centred on x = 0."""
     with gmsh_model("trapezoid") as gmsh:
         geo = gmsh.model.occ
@@ -73,7 +75,8 @@ def trapezoid_plate(bottom: float, top: float, height: float, size: float):
         return _mesh_and_extract(gmsh, 2, size, False, "trapezoid")
 
 
-def disk(center, radius: float, size: float):
+def disk(center: Sequence[float], radius: float, size: float) -> tuple[np.ndarray, np.ndarray]:
+    """Triangulated disk: (points [n, 2], cells [c, 3]), element size ``size``."""
     with gmsh_model("disk") as gmsh:
         gmsh.model.occ.addDisk(center[0], center[1], 0, radius, radius)
         gmsh.model.occ.synchronize()
@@ -81,7 +84,7 @@ def disk(center, radius: float, size: float):
 
 
 # ------------------------------------------------------------------ 3D solids
-def capsule(a, b, radius: float, size: float):
+def capsule(a: Sequence[float], b: Sequence[float], radius: float, size: float) -> tuple[np.ndarray, np.ndarray]:
     """Sphere (a == b) or cylinder with hemispherical ends from a to b."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     with gmsh_model("capsule") as gmsh:
@@ -119,7 +122,8 @@ def _fillet_vertical_edges(gmsh, volume, radius, box):
     return gmsh.model.occ.fillet([volume], edges, [radius])
 
 
-def plate_with_holes(length, width, thickness, holes, size, optimize=False):
+def plate_with_holes(length: float, width: float, thickness: float, holes: Sequence[tuple[float, float, float]],
+                     size: float, optimize: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Box [0,L]x[0,W]x[0,T] minus vertical cylinders ``holes`` = [(x, y, r), ...]."""
     with gmsh_model("plate") as gmsh:
         occ = gmsh.model.occ
@@ -185,7 +189,7 @@ PART_KINDS = {"block_with_holes": _block_with_holes, "l_bracket": _l_bracket, "t
               "slotted_block": _slotted_block}
 
 
-def cad_part(kind: str, seed: int, size: float, optimize: bool = True):
+def cad_part(kind: str, seed: int, size: float, optimize: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Mesh of one procedural part; the same (kind, seed, size) always gives the same mesh."""
     if kind not in PART_KINDS:
         raise ValueError(f"unknown part kind '{kind}' (known: {', '.join(PART_KINDS)})")

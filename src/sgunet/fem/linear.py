@@ -15,6 +15,7 @@ log = logging.getLogger(__name__)
 
 
 def cholmod_available() -> bool:
+    """Whether scikit-sparse's CHOLMOD can be imported."""
     try:
         import sksparse.cholmod  # noqa: F401
     except ImportError:
@@ -23,6 +24,8 @@ def cholmod_available() -> bool:
 
 
 class ScipySolver:
+    """Sparse direct solve with SciPy's SuperLU (always available)."""
+
     name = "scipy"
 
     def __call__(self, matrix: sp.csr_matrix, rhs: np.ndarray) -> np.ndarray:
@@ -30,6 +33,8 @@ class ScipySolver:
 
 
 class CholmodSolver:
+    """Sparse Cholesky (scikit-sparse CHOLMOD); the symbolic analysis is reused while the pattern stays."""
+
     name = "cholmod"
 
     def __init__(self):
@@ -56,7 +61,7 @@ class CholmodSolver:
         return self._factor(rhs)
 
 
-def make_linear_solver(name: str = "auto"):
+def make_linear_solver(name: str = "auto") -> "ScipySolver | CholmodSolver":
     """``auto`` picks CHOLMOD if available, else SciPy's SuperLU; ``cholmod`` / ``scipy`` force one."""
     if name == "auto":
         name = "cholmod" if cholmod_available() else "scipy"

@@ -7,6 +7,7 @@ their own cells, body id and node type 1, moved rigidly, as in MeshGraphNets' de
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,8 @@ from .solver import QuasiStaticSolver
 
 @dataclass
 class Body:
+    """One body of a scene: mesh points [n, d], cells [c, d+1], Lame parameters, or rigid."""
+
     points: np.ndarray
     cells: np.ndarray
     lam: float = 0.0
@@ -47,7 +50,8 @@ class Scene:
         self.elastic = NeoHookean(self.points[: self.num_deformable_nodes], self.cells[deform],
                                   self.lame[deform, 0], self.lame[deform, 1])
 
-    def trajectory(self, states, rigid_offsets, solver: QuasiStaticSolver, scenario: str, seed: int, params: dict):
+    def trajectory(self, states: Sequence[np.ndarray], rigid_offsets: Sequence[np.ndarray], solver: QuasiStaticSolver,
+                   scenario: str, seed: int, params: dict) -> dict:
         """Stack solved deformable states with the rigid bodies moved by ``rigid_offsets`` [T, d]."""
         n_def = self.num_deformable_nodes
         frames, stress = [], []
@@ -92,7 +96,7 @@ def _solve_with_obstacle(scene: Scene, obstacle: RigidObstacle, fixed, start, en
 
 # ------------------------------------------------------------------ 2D deformable plate (GGNS-like)
 def deformable_plate(seed: int, steps: int = 50, linear_solver: str = "auto", target_vertices: int = 95,
-                     poisson_choices=(-0.5, 0.0, 0.49), young: float = 5000.0):
+                     poisson_choices: Sequence[float] = (-0.5, 0.0, 0.49), young: float = 5000.0) -> dict:
     """Trapezoid plate clamped at its bottom edge, pushed down by a rigid circle at constant velocity."""
     rng = np.random.default_rng(seed)
     bottom, top, height = rng.uniform(0.9, 1.3), rng.uniform(0.4, 0.9), rng.uniform(0.8, 1.1)
@@ -124,7 +128,7 @@ def deformable_plate(seed: int, steps: int = 50, linear_solver: str = "auto", ta
 
 # ------------------------------------------------------------------ 3D deforming plate (MeshGraphNets-like)
 def deforming_plate(seed: int, steps: int = 400, linear_solver: str = "auto", target_vertices: int = 1300,
-                    young: float = 1e5, path_fraction: float = 1.0):
+                    young: float = 1e5, path_fraction: float = 1.0) -> dict:
     """Plate with holes clamped at x = 0, pushed down by a rigid sphere or capsule actuator.
 
     ``path_fraction`` < 1 solves only the first part of the actuator's travel in ``steps`` steps
@@ -164,7 +168,7 @@ PART_ORDER = tuple(geometry.PART_KINDS)
 
 
 @functools.lru_cache(maxsize=64)
-def base_geometry(index: int, size: float):
+def base_geometry(index: int, size: float) -> tuple[np.ndarray, np.ndarray]:
     """Geometry ``index`` of the pool: kind cycles through the part kinds, the shape is seeded by index."""
     kind = PART_ORDER[index % len(PART_ORDER)]
     return geometry.cad_part(kind, seed=1000 + index, size=size)
@@ -176,7 +180,8 @@ def _rotate_z(points, angle, center):
     return (points - center) @ rot.T + center
 
 
-def abcd(seed: int, steps: int = 20, linear_solver: str = "auto", pool_size: int = 40, element_size: float = 0.15):
+def abcd(seed: int, steps: int = 20, linear_solver: str = "auto", pool_size: int = 40,
+         element_size: float = 0.15) -> dict:
     """Two procedural parts from a pool of ``pool_size`` base geometries, stacked and pressed together:
     the lower part clamped at its base, the upper part's top face driven down; IPC contact."""
     rng = np.random.default_rng(seed)

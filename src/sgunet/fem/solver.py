@@ -25,6 +25,8 @@ class SimulationError(RuntimeError):
 
 @dataclass
 class SolverStats:
+    """Counters and extremes of one simulation, stored with its trajectory."""
+
     newton_iterations: int = 0
     load_steps: int = 0
     step_cuts: int = 0
@@ -37,6 +39,7 @@ class SolverStats:
     extra: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
+        """Flat dict of the counters, ``extra`` merged in."""
         out = {k: v for k, v in self.__dict__.items() if k != "extra"}
         out.update(self.extra)
         return out
@@ -74,12 +77,14 @@ class QuasiStaticSolver:
 
     # ---------------------------------------------------------------- energy
     def total_energy(self, x: np.ndarray) -> float:
+        """Elastic plus contact energy at x [N, d] (inf where a cell is inverted)."""
         e = self.elastic.energy(x)
         if not np.isfinite(e):
             return np.inf
         return e + sum(t.energy(x) for t in self.terms)
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
+        """Gradient of the total energy [N*d]."""
         g = self.elastic.gradient(x)
         for t in self.terms:
             g = g + t.gradient_hessian(x)[0]
@@ -109,6 +114,7 @@ class QuasiStaticSolver:
 
     # ---------------------------------------------------------------- Newton
     def newton(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Newton with line search from x [N, d] to equilibrium: (positions, converged)."""
         x = x.copy()
         d = self.elastic.dim
         energy = self.total_energy(x)

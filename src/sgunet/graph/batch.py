@@ -5,6 +5,7 @@ runs through the models exactly like one graph.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,7 +39,7 @@ class GraphBatch:
         """Level-0 element graph [2, E_ee + E_contact]: static E-E edges followed by contact edges."""
         return torch.cat([self.edge_sets["ee"].index, self.edge_sets["contact"].index], dim=1)
 
-    def apply(self, fn) -> "GraphBatch":
+    def apply(self, fn: Callable[[torch.Tensor], torch.Tensor]) -> "GraphBatch":
         """A new batch with ``fn`` applied to every tensor (in edge sets and pooled levels too)."""
         def mv(v):
             if torch.is_tensor(v):
@@ -52,7 +53,7 @@ class GraphBatch:
             return v
         return GraphBatch(**{k: mv(getattr(self, k)) for k in self.__dataclass_fields__})
 
-    def to(self, device, non_blocking: bool = False) -> "GraphBatch":
+    def to(self, device: str | torch.device, non_blocking: bool = False) -> "GraphBatch":
         """The batch on ``device`` (itself if it is there already)."""
         device = torch.device(device)
         if self.x_mesh.device == device:

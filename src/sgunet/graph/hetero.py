@@ -13,6 +13,7 @@ Targets: Delta x = x^{t+1} - x^t of mesh and element nodes.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,14 +53,17 @@ class MeshTopology:
 
     @property
     def num_mesh(self) -> int:
+        """Number of mesh nodes N."""
         return len(self.node_type)
 
     @property
     def num_elem(self) -> int:
+        """Number of element nodes C (cells)."""
         return len(self.cells)
 
 
-def build_topology(mesh_pos, cells, node_type, body=None, lame=None, ratios=(), source: str | None = None) -> MeshTopology:
+def build_topology(mesh_pos: np.ndarray, cells: np.ndarray, node_type: np.ndarray, body: np.ndarray | None = None,
+                   lame: np.ndarray | None = None, ratios: Sequence[int] = (), source: str | None = None) -> MeshTopology:
     """Validate a mesh and build its static edge sets and DFS pooling hierarchy.
 
     Args:
@@ -91,6 +95,7 @@ def build_topology(mesh_pos, cells, node_type, body=None, lame=None, ratios=(), 
 
 
 def element_positions(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Element-node positions [C, d]: the mean of each cell's vertices x [N, d]."""
     return x[cells].mean(axis=1)
 
 
@@ -122,7 +127,8 @@ def _relative(edges: np.ndarray, src: np.ndarray, tgt: np.ndarray) -> np.ndarray
     return np.concatenate([rel, np.sqrt(np.einsum("ij,ij->i", rel, rel))[:, None]], axis=1).astype(np.float32)
 
 
-def edge_features(edges: np.ndarray, src_t, tgt_t, src_0, tgt_0, rest: np.ndarray | None = None) -> np.ndarray:
+def edge_features(edges: np.ndarray, src_t: np.ndarray, tgt_t: np.ndarray, src_0: np.ndarray, tgt_0: np.ndarray,
+                  rest: np.ndarray | None = None) -> np.ndarray:
     """x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t| with x_ij = x_src - x_tgt, shape [E, 2d+2].
     ``rest``: the x_ij^0 | |x_ij^0| columns if already known (static edge sets)."""
     rest = _relative(edges, src_0, tgt_0) if rest is None else rest

@@ -6,7 +6,7 @@ import torch
 from .records import EDGE_SETS, GraphSample
 
 
-def to_hetero_data(sample: GraphSample):
+def to_hetero_data(sample: GraphSample) -> "torch_geometric.data.HeteroData":  # noqa: F821
     """A graph sample of :func:`sgunet.graph.hetero.build_sample` as a PyG ``HeteroData``.
 
     Node types ``mesh`` (x [N, F_M], y = Delta x [N, d], train_mask [N]) and ``elem`` (x [C, F_E],

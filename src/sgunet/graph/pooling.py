@@ -8,6 +8,8 @@ is not empty. The walk runs in SciPy's compiled depth-first search (no recursion
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .records import PooledLevel
@@ -19,7 +21,7 @@ def _check_ratio(ratio) -> int:
     return int(ratio)
 
 
-def symmetric_csr(edge_index: np.ndarray, num_nodes: int, material: np.ndarray | None = None):
+def symmetric_csr(edge_index: np.ndarray, num_nodes: int, material: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Sorted, duplicate-free neighbour lists (both directions) as (indptr, indices); edges between
     nodes of different material are dropped."""
     edge_index = np.asarray(edge_index)
@@ -41,7 +43,7 @@ def symmetric_csr(edge_index: np.ndarray, num_nodes: int, material: np.ndarray |
     return graph.indptr.astype(np.int64), graph.indices.astype(np.int64)
 
 
-def dfs_clusters(edge_index, num_nodes: int, ratio: int, material=None) -> np.ndarray:
+def dfs_clusters(edge_index: np.ndarray, num_nodes: int, ratio: int, material: np.ndarray | None = None) -> np.ndarray:
     """Cluster id (0..K-1, int64) of every node, exactly as Algorithm 1.
 
     Args:
@@ -91,7 +93,7 @@ def _dfs_preorder(indptr: np.ndarray, indices: np.ndarray, num_nodes: int) -> tu
     return order.astype(np.int64), sizes
 
 
-def coarsen_edges(edge_index: np.ndarray, clusters: np.ndarray):
+def coarsen_edges(edge_index: np.ndarray, clusters: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Cluster-to-cluster edges of a directed edge list, without self loops.
 
     Returns ``(coarse_edge_index [2, E'], edge_map [E])`` where ``edge_map`` gives each fine edge's
@@ -108,12 +110,14 @@ def coarsen_edges(edge_index: np.ndarray, clusters: np.ndarray):
 
 
 def cluster_material(clusters: np.ndarray, material: np.ndarray) -> np.ndarray:
+    """Material of each cluster [K] (clusters never mix materials, so any member's will do)."""
     out = np.empty(int(clusters.max()) + 1, material.dtype)
     out[clusters] = material
     return out
 
 
-def build_hierarchy(edge_index: np.ndarray, num_nodes: int, ratios, material=None) -> list[np.ndarray]:
+def build_hierarchy(edge_index: np.ndarray, num_nodes: int, ratios: Sequence[int],
+                    material: np.ndarray | None = None) -> list[np.ndarray]:
     """Cluster vectors of every pooling stage (one ratio per stage), computed once per mesh.
 
     Stage i pools the graph of stage i-1 (its coarse cluster-to-cluster edges) with ``ratios[i]``.

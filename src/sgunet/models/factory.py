@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+import torch
+
 from .mgn import MeshGraphNet
 from .sgunet import SguNet
 
@@ -10,7 +12,7 @@ MODEL_KEYS = {"sgunet": {"type", "dim", "latent", "hidden_layers", "encoder_step
               "mgn": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "processor_steps"}}
 
 
-def build_model(cfg: dict):
+def build_model(cfg: dict) -> SguNet | MeshGraphNet:
     """cfg: {type: sgunet|mgn, dim, latent, hidden_layers, encoder_steps, gunet_steps + ratios | processor_steps}."""
     kind = cfg.get("type")
     if kind not in MODEL_KEYS:
@@ -36,10 +38,12 @@ def receptive_field(cfg: dict) -> int:
     return cfg["encoder_steps"] + (cfg["gunet_steps"] + 1) * (math.prod(cfg["ratios"]) + 1) - 2
 
 
-def parameter_count(model) -> int:
+def parameter_count(model: torch.nn.Module) -> int:
+    """Number of trainable numbers of a model."""
     return sum(p.numel() for p in model.parameters())
 
 
 def message_passing_steps(cfg: dict) -> int:
+    """Graph-Net blocks a signal passes through from encoder to decoder (Table 1's "MP steps")."""
     return cfg["encoder_steps"] + (cfg["processor_steps"] if cfg["type"] == "mgn"
                                    else cfg["gunet_steps"] * (2 * len(cfg["ratios"]) + 1))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ..graph.batch import GraphBatch
 from ..graph.records import EDGE_SETS
 from .layers import MLP, GraphNetBlock, Processor
 
@@ -33,7 +34,7 @@ class Encoder(nn.Module):
         self.elem_processor = Processor(steps, latent, hidden_layers)
         self.mesh_to_elem = Processor(steps, latent, hidden_layers)
 
-    def forward(self, batch, inputs: dict):
+    def forward(self, batch: GraphBatch, inputs: dict) -> tuple[torch.Tensor, ...]:
         """``inputs``: normalised x_mesh [N, F_M], x_elem [C, F_E], edge_attr {set: [E, F]}.
         Returns latents h_mesh [N, L], h_elem [C, L], e_elem [E_ee + E_contact, L], e_em [E_em, L]."""
         e = {k: self.edge_mlps[k](inputs["edge_attr"][k]) for k in EDGE_INPUTS}
@@ -55,7 +56,7 @@ class Decoder(nn.Module):
         self.elem_to_mesh = GraphNetBlock(latent, hidden_layers)
         self.mesh_mlp = MLP(latent, dim, latent, hidden_layers, layer_norm=False)
 
-    def forward(self, batch, h_mesh, h_elem, e_em):
+    def forward(self, batch: GraphBatch, h_mesh: torch.Tensor, h_elem: torch.Tensor, e_em: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """-> (normalised Delta x of mesh nodes [N, d], of element nodes [C, d])."""
         out_elem = self.elem_mlp(h_elem)
         h_mesh, _ = self.elem_to_mesh(h_elem, h_mesh, batch.edge_sets["em"].index, e_em)
@@ -71,10 +72,12 @@ class MeshSimulator(nn.Module):
         self.encoder = Encoder(dim, latent, encoder_steps, hidden_layers)
         self.decoder = Decoder(dim, latent, hidden_layers)
 
-    def process(self, batch, h_elem, e_elem):  # pragma: no cover - abstract
+    def process(self, batch: GraphBatch, h_elem: torch.Tensor, e_elem: torch.Tensor) -> torch.Tensor:  # pragma: no cover
+        """The model's processor on G^E: element latents h_elem [C, L], edge latents e_elem [E, L] -> [C, L]."""
         raise NotImplementedError
 
-    def forward(self, batch, inputs: dict):
+    def forward(self, batch: GraphBatch, inputs: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """Normalised inputs -> normalised Delta x of mesh nodes [N, d] and element nodes [C, d]."""
         h_mesh, h_elem, e_elem, e_em = self.encoder(batch, inputs)
         h_elem = self.process(batch, h_elem, e_elem)
         return self.decoder(batch, h_mesh, h_elem, e_em)

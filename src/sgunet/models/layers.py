@@ -12,6 +12,7 @@ def scatter_sum(src: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tens
 
 
 def scatter_mean(src: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
+    """Mean of rows of ``src`` [E, F] per ``index`` [E] into ``size`` rows (0 where none)."""
     total = scatter_sum(src, index, size)
     count = torch.zeros(size, dtype=src.dtype, device=src.device).index_add_(
         0, index, torch.ones_like(index, dtype=src.dtype))
@@ -29,6 +30,7 @@ class MLP(nn.Module):
         self.norm = nn.LayerNorm(out_dim) if layer_norm else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """x [n, in] -> [n, out]."""
         return self.forward_after_first(self.linears[0](x))
 
     def forward_after_first(self, h: torch.Tensor) -> torch.Tensor:
@@ -52,7 +54,7 @@ class GraphNetBlock(nn.Module):
         self.edge_mlp = MLP(3 * latent, latent, latent, hidden_layers)
         self.node_mlp = MLP(2 * latent, latent, latent, hidden_layers)
 
-    def forward(self, x_src: torch.Tensor, x_tgt: torch.Tensor, edge_index: torch.Tensor, e: torch.Tensor):
+    def forward(self, x_src: torch.Tensor, x_tgt: torch.Tensor, edge_index: torch.Tensor, e: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """x_src [S, L], x_tgt [T, L], edge_index [2, E], e [E, L] -> (x_tgt [T, L], e [E, L])."""
         lat = self.latent
         first = self.edge_mlp.linears[0]
@@ -73,7 +75,7 @@ class Processor(nn.Module):
         super().__init__()
         self.blocks = nn.ModuleList(GraphNetBlock(latent, hidden_layers) for _ in range(steps))
 
-    def forward(self, x, edge_index: torch.Tensor, e: torch.Tensor):
+    def forward(self, x: torch.Tensor | tuple[torch.Tensor, torch.Tensor], edge_index: torch.Tensor, e: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """PyG-style: ``x`` [n, L] for message passing within one node set (sources are the
         updated nodes), or ``(x_src [S, L], x_tgt [T, L])`` for a bipartite flow (sources fixed).
         edge_index [2, E], e [E, L] -> (updated target latents, updated edge latents [E, L])."""

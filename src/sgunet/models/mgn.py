@@ -2,6 +2,9 @@
 SguNet around a flat Processor of m Graph-Net blocks on the element graph."""
 from __future__ import annotations
 
+import torch
+
+from ..graph.batch import GraphBatch
 from .heterogeneous import MeshSimulator
 from .layers import Processor
 
@@ -15,6 +18,7 @@ class MeshGraphNet(MeshSimulator):
         super().__init__(dim, latent, encoder_steps, hidden_layers)
         self.processor = Processor(processor_steps, latent, hidden_layers)
 
-    def process(self, batch, h_elem, e_elem):
+    def process(self, batch: GraphBatch, h_elem: torch.Tensor, e_elem: torch.Tensor) -> torch.Tensor:
+        """Flat Processor on G^E: h_elem [C, L], e_elem [E, L] -> [C, L]."""
         h, _ = self.processor(h_elem, batch.elem_edge_index, e_elem)
         return h

@@ -8,7 +8,11 @@ models with different numbers of stages stay shape-compatible for transfer.
 """
 from __future__ import annotations
 
+import torch
 from torch import nn
+
+from ..graph.batch import GraphBatch
+from ..graph.records import PooledLevel
 
 from .heterogeneous import MeshSimulator
 from .layers import Processor, scatter_mean
@@ -25,7 +29,7 @@ class GUnet(nn.Module):
         self.up_processors = nn.ModuleList(Processor(steps, latent, hidden_layers) for _ in self.ratios)
         self.bottom = Processor(steps, latent, hidden_layers)
 
-    def forward(self, levels, h, edge_index, e):
+    def forward(self, levels: list[PooledLevel], h: torch.Tensor, edge_index: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
         """h [C, L] element latents, edge_index [2, E], e [E, L]; ``levels`` from the batch."""
         if len(levels) != len(self.ratios):
             raise ValueError(f"the batch has {len(levels)} pooled levels, the model expects {len(self.ratios)} "
@@ -54,5 +58,6 @@ class SguNet(MeshSimulator):
         super().__init__(dim, latent, encoder_steps, hidden_layers)
         self.gunet = GUnet(ratios, gunet_steps, latent, hidden_layers)
 
-    def process(self, batch, h_elem, e_elem):
+    def process(self, batch: GraphBatch, h_elem: torch.Tensor, e_elem: torch.Tensor) -> torch.Tensor:
+        """GUnet on G^E with the batch's DFS levels: h_elem [C, L], e_elem [E, L] -> [C, L]."""
         return self.gunet(batch.levels, h_elem, batch.elem_edge_index, e_elem)

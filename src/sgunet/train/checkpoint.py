@@ -11,10 +11,10 @@ import torch
 
 
 class CheckpointError(ValueError):
-    pass
+    """A checkpoint that cannot be used: the message names the file and the problem."""
 
 
-def save_checkpoint(path, state: dict) -> None:
+def save_checkpoint(path: str | Path, state: dict) -> None:
     """``state``: tensors, state dicts and JSON-able values (the config is stored as JSON text)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -31,7 +31,8 @@ def save_checkpoint(path, state: dict) -> None:
         Path(tmp).unlink(missing_ok=True)
 
 
-def load_checkpoint(path) -> dict:
+def load_checkpoint(path: str | Path) -> dict:
+    """A checkpoint on the CPU, loaded with ``weights_only=True`` (config parsed back from JSON)."""
     path = Path(path)
     if not path.exists():
         raise CheckpointError(f"checkpoint {path} does not exist")

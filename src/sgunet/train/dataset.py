@@ -11,7 +11,8 @@ import scipy.sparse as sp
 
 from ..data.splits import select_fraction
 from ..data.storage import DataError, TrajectoryStore
-from ..graph.hetero import KINEMATIC_TYPES, build_topology, build_sample
+from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_sample, build_topology
+from ..graph.records import GraphSample
 from ..mesh import mean_edge_length
 
 
@@ -20,7 +21,7 @@ def _nbytes(traj: dict) -> int:
 
 
 class TrajectoryDataset(torch.utils.data.Dataset):
-    """Items are ``(sample_index, noise_seed)`` pairs -> graph sample dicts (see ``graph.hetero``).
+    """Items are ``(sample_index, noise_seed)`` pairs -> :class:`~sgunet.graph.records.GraphSample`.
 
     Args:
         root: data set folder; split: split name; ratios: pooling ratio per GUnet stage (``[]`` for MGN).
@@ -96,7 +97,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             self.trajectory(k)
         return self._radius[k]
 
-    def topology(self, k: int):
+    def topology(self, k: int) -> MeshTopology:
         """Static edge sets and pooling hierarchy of trajectory k (built once)."""
         if k not in self._topo:
             self.trajectory(k)
@@ -144,13 +145,13 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         rms = np.sqrt(np.mean(field[normal > 0] ** 2)) if normal.any() else 0.0
         return field * (rng.uniform(0.0, self.smooth_noise_std) / rms) if rms > 0 else field
 
-    def sample_at(self, k: int, x_t: np.ndarray, t: int) -> dict:
+    def sample_at(self, k: int, x_t: np.ndarray, t: int) -> GraphSample:
         """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t."""
         traj = self.trajectory(k)
         return build_sample(self.topology(k), traj["mesh_pos"].astype(np.float64), x_t,
                             traj["world_pos"][t + 1].astype(np.float64), self.radius(k))
 
-    def __getitem__(self, item):
+    def __getitem__(self, item: int | tuple[int, int]) -> GraphSample:
         index, noise_seed = item if isinstance(item, tuple) else (item, 0)
         k, t = self.locate(index)
         return self.sample_at(k, self.noisy_state(k, t, noise_seed), t)

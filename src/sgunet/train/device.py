@@ -31,12 +31,13 @@ def resolve_device(spec: str | None = "auto") -> torch.device:
 
 
 def check_precision(precision: str) -> str:
+    """``precision`` if it is one of fp32 / bf16, else a ValueError naming the choices."""
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got '{precision}'")
     return precision
 
 
-def autocast(device: torch.device, precision: str):
+def autocast(device: torch.device, precision: str) -> contextlib.AbstractContextManager:
     """bf16 autocast for the MLPs (matrix products) on CPU and GPU; a no-op context for fp32."""
     if check_precision(precision) == "fp32":
         return contextlib.nullcontext()

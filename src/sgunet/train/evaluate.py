@@ -14,7 +14,7 @@ from .simulator import LearnedSimulator
 
 
 def load_run(run: Path, which: str = "best", device: str | None = "auto", precision: str | None = None,
-             compile: bool = False):
+             compile: bool = False) -> tuple[LearnedSimulator, dict]:
     """The simulator of a run folder's ``best``/``last`` checkpoint (or a checkpoint file) on
     ``device``, in ``precision`` (default: the one it was trained in), compiled if asked
     (:meth:`LearnedSimulator.compile`), and its config."""
@@ -33,7 +33,8 @@ def load_run(run: Path, which: str = "best", device: str | None = "auto", precis
 SERIES_KEYS = ("trajectory", "rmse_per_step", "prediction")
 
 
-def evaluate_run(run, data, split="test", which="best", num_steps=None, limit=None, items=None,
+def evaluate_run(run: str | Path, data: str | Path, split: str = "test", which: str = "best",
+                 num_steps: int | None = None, limit: int | None = None, items: list | None = None,
                  keep_predictions: bool = False, device: str | None = "auto", precision: str | None = None,
                  batch: int = 1, compile: bool = False) -> dict:
     """Rollout metrics of ``run``'s checkpoint on ``split`` (or on explicit ``items``): per trajectory,

@@ -1,6 +1,7 @@
 """Fine-tuning: initialise from a pre-trained checkpoint by a transfer mapping, add L2-SP."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from ..config import resolve_named
@@ -21,7 +22,7 @@ def model_state(checkpoint: dict) -> dict:
     return {k[len("model."):]: v for k, v in checkpoint["model"].items() if k.startswith("model.")}
 
 
-def make_prepare(pretrained: str, mapping: str, l2sp: float = 0.0, keep_io: bool = False):
+def make_prepare(pretrained: str, mapping: str, l2sp: float = 0.0, keep_io: bool = False) -> Callable:
     """``prepare`` hook for :func:`sgunet.train.loop.train`."""
     path = resolve_pretrained(pretrained)
     ckpt = load_checkpoint(path)

@@ -8,6 +8,7 @@ import math
 import logging
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -24,10 +25,11 @@ log = logging.getLogger(__name__)
 
 
 def ratios_of(model_cfg: dict) -> list:
+    """Pooling ratio per GUnet stage of a model config ([] for MGN)."""
     return list(model_cfg.get("ratios", [])) if model_cfg["type"] == "sgunet" else []
 
 
-def dataset_for(cfg: dict, data_dir, split: str, **kwargs) -> TrajectoryDataset:
+def dataset_for(cfg: dict, data_dir: str | Path, split: str, **kwargs) -> TrajectoryDataset:
     """The data set of ``split`` as the config's model and data section need it (pooling ratios,
     contact radius, continuity rule); ``kwargs`` go to :class:`TrajectoryDataset`."""
     dc = cfg["data"]
@@ -37,7 +39,7 @@ def dataset_for(cfg: dict, data_dir, split: str, **kwargs) -> TrajectoryDataset:
                              contact_radius_h=dc.get("contact_radius_h"), **kwargs)
 
 
-def validate(simulator, dataset: TrajectoryDataset, num_traj: int, num_steps=None) -> float:
+def validate(simulator: LearnedSimulator, dataset: TrajectoryDataset, num_traj: int, num_steps: int | None = None) -> float:
     """Mean rollout RMSE (all steps) over the first ``num_traj`` trajectories of ``dataset``."""
     scores = []
     for k in range(min(num_traj, len(dataset.items))):
@@ -88,7 +90,7 @@ def _lr_lambda(cfg_train: dict, total_steps: int):
     return factor
 
 
-def pushforward_batch(simulator, dataset: TrajectoryDataset, items: list, unroll: int) -> GraphBatch:
+def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, items: list, unroll: int) -> GraphBatch:
     """A training batch whose inputs are the model's own predictions ("pushforward", Brandstetter
     et al. 2022): each sample (trajectory k, step t) starts from the noisy true state at
     t - unroll, is rolled ``unroll`` steps by the model without gradient, and is trained to reach
@@ -207,8 +209,8 @@ class _RunLog:
         self._row([step, "", "", "", rmse])
 
 
-def train(cfg: dict, data_dir, out_dir, steps: int | None = None, seed: int | None = None, fraction: int = 1,
-          resume: bool = False, prepare=None, progress: bool = True, splits: dict | None = None,
+def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | None = None, seed: int | None = None,
+          fraction: int = 1, resume: bool = False, prepare: Callable | None = None, progress: bool = True, splits: dict | None = None,
           device: str | None = None, precision: str | None = None) -> dict:
     """Train ``cfg`` on ``data_dir``; writes ``last.pt``, ``best.pt``, ``log.csv`` and ``summary.json``.
 

@@ -2,6 +2,8 @@
 two predictors that learn nothing, against which every learned rollout is reported."""
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 
 from ..mesh import NORMAL, OBSTACLE
@@ -14,7 +16,7 @@ def step_errors(pred: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> np.nda
     return ((pred[1:, mask] - truth[1:, mask]) ** 2).mean(axis=(1, 2))
 
 
-def rollout_rmse(pred: np.ndarray, truth: np.ndarray, mask: np.ndarray, horizons=HORIZONS) -> dict:
+def rollout_rmse(pred: np.ndarray, truth: np.ndarray, mask: np.ndarray, horizons: tuple[int, ...] = HORIZONS) -> dict:
     """pred, truth [T, N, d] (frame 0 = initial state); mask [N] nodes scored.
 
     Returns {"rmse_all": ..., "rmse_<h>": ...} over steps 1..h (h capped at T-1)."""
@@ -49,6 +51,7 @@ def baseline_rmse(traj: dict, mask: np.ndarray, num_frames: int) -> dict:
             for name, pred in trivial_predictions(traj).items()}
 
 
-def mean_std(values) -> dict:
+def mean_std(values: Iterable[float]) -> dict:
+    """{mean, std (ddof 1; 0 for one value), n} of some values."""
     v = np.asarray(list(values), float)
     return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0, "n": int(len(v))}

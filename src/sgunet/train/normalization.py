@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ..graph.batch import GraphBatch
 from ..graph.records import EDGE_SETS
 
 
@@ -20,6 +21,7 @@ class Normalizer(nn.Module):
         self.register_buffer("total_sq", torch.zeros(size, dtype=torch.float64))
 
     def accumulate(self, x: torch.Tensor) -> None:
+        """Add the rows of x [n, F] to the running statistics (until ``max_accumulations`` batches)."""
         if self.num_accumulations >= self.max_accumulations or x.shape[0] == 0:
             return
         x = x.detach().to(torch.float64)
@@ -29,19 +31,23 @@ class Normalizer(nn.Module):
         self.num_accumulations += 1
 
     def mean(self) -> torch.Tensor:
+        """Running mean [F] (float32)."""
         return (self.total / self.count.clamp(min=1)).to(torch.float32)
 
     def std(self) -> torch.Tensor:
+        """Running standard deviation [F], at least ``std_epsilon`` (float32)."""
         n = self.count.clamp(min=1)
         var = (self.total_sq / n - (self.total / n) ** 2).clamp(min=0)
         return torch.sqrt(var).clamp(min=self.std_epsilon).to(torch.float32)
 
     def forward(self, x: torch.Tensor, accumulate: bool = False) -> torch.Tensor:
+        """(x - mean) / std of x [n, F], after adding x to the statistics if ``accumulate``."""
         if accumulate:
             self.accumulate(x)
         return (x - self.mean()) / self.std()
 
     def inverse(self, x: torch.Tensor) -> torch.Tensor:
+        """Data units from normalised x [n, F]."""
         return x * self.std() + self.mean()
 
 
@@ -56,6 +62,7 @@ class GraphNormalizers(nn.Module):
         self.target_mesh = Normalizer(sizes["out"])
         self.target_elem = Normalizer(sizes["out"])
 
-    def inputs(self, batch, accumulate: bool = False) -> dict:
+    def inputs(self, batch: GraphBatch, accumulate: bool = False) -> dict:
+        """Normalised x_mesh [N, F_M], x_elem [C, F_E] and edge_attr {set: [E, F]} of a batch."""
         return {"x_mesh": self.mesh(batch.x_mesh, accumulate), "x_elem": self.elem(batch.x_elem, accumulate),
                 "edge_attr": {k: self.edges[k](es.features, accumulate) for k, es in batch.edge_sets.items()}}

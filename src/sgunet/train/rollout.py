@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -11,10 +13,14 @@ from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_sample
 from ..mesh import OBSTACLE
 from .metrics import baseline_rmse, rollout_rmse, step_errors
 
+if TYPE_CHECKING:
+    from .simulator import LearnedSimulator
+
 
 @torch.no_grad()
-def advance(simulator, topos: list[MeshTopology], mesh_positions: list[np.ndarray], states: list[np.ndarray],
-            next_worlds: list[np.ndarray], contact_radius, predict_delta=None) -> list[np.ndarray]:
+def advance(simulator: LearnedSimulator | None, topos: list[MeshTopology], mesh_positions: list[np.ndarray], states: list[np.ndarray],
+            next_worlds: list[np.ndarray], contact_radius: float | list[float],
+            predict_delta: Callable | None = None) -> list[np.ndarray]:
     """One learned step of several graphs at once (one batch).
 
     Args:
@@ -42,8 +48,8 @@ def advance(simulator, topos: list[MeshTopology], mesh_positions: list[np.ndarra
 
 
 @torch.no_grad()
-def rollout_many(simulator, trajs: list[dict], topos: list[MeshTopology], contact_radius, num_steps: int | None = None,
-                 predict_delta=None) -> tuple[list[np.ndarray], float]:
+def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: list[MeshTopology],
+                 contact_radius: float | list[float], num_steps: int | None = None, predict_delta: Callable | None = None) -> tuple[list[np.ndarray], float]:
     """Roll several trajectories out together, one batch per step (each until its own end).
 
     Returns the predicted positions [T_g, N_g, d] of each and the wall time per step of the batch (s).
@@ -68,19 +74,19 @@ def rollout_many(simulator, trajs: list[dict], topos: list[MeshTopology], contac
     return [np.stack(f) for f in frames], wall
 
 
-def rollout(simulator, traj: dict, topo, contact_radius: float, num_steps: int | None = None,
-            predict_delta=None) -> tuple[np.ndarray, float]:
+def rollout(simulator: LearnedSimulator | None, traj: dict, topo: MeshTopology, contact_radius: float,
+            num_steps: int | None = None, predict_delta: Callable | None = None) -> tuple[np.ndarray, float]:
     """Predicted positions [T, N, d] of one trajectory and the wall time per step (s)."""
     (pred,), wall = rollout_many(simulator, [traj], [topo], contact_radius, num_steps, predict_delta)
     return pred, wall
 
 
-def scored_nodes(topo) -> np.ndarray:
+def scored_nodes(topo: MeshTopology) -> np.ndarray:
     """Mesh nodes that count in the RMSE: all but rigid-obstacle nodes (whose motion is given)."""
     return topo.node_type != OBSTACLE
 
 
-def score_rollout(traj: dict, topo, pred: np.ndarray, wall: float, keep_prediction: bool = False) -> dict:
+def score_rollout(traj: dict, topo: MeshTopology, pred: np.ndarray, wall: float, keep_prediction: bool = False) -> dict:
     """Scores of a rollout ``pred`` [T, N, d] of ``traj``: ``rmse_all``, ``rmse_<h>``, the same RMSE of
     the trivial predictors (``rest_rmse_all``, ``follow_rmse_all``) and the learned/trivial ratios,
     the RMSE per step (``rmse_per_step`` [T-1]), timings; ``prediction`` if ``keep_prediction``."""
@@ -101,7 +107,8 @@ def score_rollout(traj: dict, topo, pred: np.ndarray, wall: float, keep_predicti
     return out
 
 
-def evaluate_trajectory(simulator, traj, topo, contact_radius, num_steps=None, keep_prediction: bool = False) -> dict:
+def evaluate_trajectory(simulator: LearnedSimulator, traj: dict, topo: MeshTopology, contact_radius: float,
+                        num_steps: int | None = None, keep_prediction: bool = False) -> dict:
     """Roll ``traj`` out and score it (see :func:`score_rollout`)."""
     pred, wall = rollout(simulator, traj, topo, contact_radius, num_steps)
     return score_rollout(traj, topo, pred, wall, keep_prediction)

@@ -7,6 +7,7 @@ import torch
 from torch import nn
 
 from .normalization import GraphNormalizers
+from ..graph.batch import GraphBatch
 from ..graph.hetero import displacement_columns
 from ..models import build_model
 from ..models.heterogeneous import feature_sizes
@@ -42,6 +43,7 @@ class LearnedSimulator(nn.Module):
 
     @property
     def device(self) -> torch.device:
+        """Where the weights are."""
         return next(self.parameters()).device
 
     def _inputs(self, batch, accumulate: bool = False) -> dict:
@@ -63,7 +65,7 @@ class LearnedSimulator(nn.Module):
             pred_mesh, pred_elem = self.model(batch, inputs)
         return pred_mesh.float(), pred_elem.float()
 
-    def forward(self, batch, accumulate: bool = False) -> torch.Tensor:
+    def forward(self, batch: GraphBatch, accumulate: bool = False) -> torch.Tensor:
         """Training loss: MSE of normalised Delta x over non-kinematic V^M (and V^E)."""
         inputs = self._inputs(batch, accumulate)
         if accumulate:
@@ -80,7 +82,7 @@ class LearnedSimulator(nn.Module):
         return total / count.clamp(min=1)
 
     @torch.no_grad()
-    def predict_delta(self, batch) -> torch.Tensor:
+    def predict_delta(self, batch: GraphBatch) -> torch.Tensor:
         """Delta x of mesh nodes in data units [N, d] (on the simulator's device)."""
         pred_mesh, _ = self._model(batch, self._inputs(batch))
         return self.normalizers.target_mesh.inverse(pred_mesh)

@@ -16,7 +16,7 @@ from ..models.sgunet import SguNet
 
 
 class TransferError(ValueError):
-    pass
+    """Two models whose weights cannot be mapped onto each other (the message says which tensor)."""
 
 
 def uniform_map(n_pt: int, n_ft: int) -> list[list[int]]:
@@ -83,7 +83,7 @@ def _model_type(model) -> str:
     raise TransferError(f"cannot transfer into a {type(model).__name__}: only SguNet and MeshGraphNet")
 
 
-def transfer_weights(pt_state: dict, pt_cfg: dict, model, mapping: str = "uniform", keep_io: bool = False) -> dict:
+def transfer_weights(pt_state: dict, pt_cfg: dict, model: torch.nn.Module, mapping: str = "uniform", keep_io: bool = False) -> dict:
     """Initialise ``model`` from the pre-trained model state ``pt_state`` (model parameters only).
 
     Returns the transfer report: for every fine-tuned tensor, ``{"init": "mean"|"copy"|"random",
@@ -156,6 +156,7 @@ def transfer_weights(pt_state: dict, pt_cfg: dict, model, mapping: str = "unifor
 
 
 def format_report(report: dict) -> str:
+    """The per-tensor transfer report as aligned text lines (source shape -> target shape, how mapped)."""
     lines = []
     for name, r in report.items():
         src = ", ".join(r["sources"]) if r["sources"] else "-"

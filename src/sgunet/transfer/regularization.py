@@ -17,6 +17,7 @@ class L2SP(nn.Module):
             self.register_buffer(f"ref_{i}", params[n].detach().clone())
 
     def forward(self, model: nn.Module) -> torch.Tensor:
+        """alpha/2 sum ||w - w_pretrained||^2 over the transferred tensors (a scalar)."""
         params = dict(model.named_parameters())
         total = next(model.parameters()).new_zeros(())
         for i, n in enumerate(self.names):

@@ -33,7 +33,8 @@ def _draw(ax, x, cells, color, vmax, cmap="viridis"):
     ax.axis("off")
 
 
-def compare_frames(rows: dict, cells, mesh_pos, steps, out, title=""):
+def compare_frames(rows: dict, cells: np.ndarray, mesh_pos: np.ndarray, steps: list[int], out: str | Path,
+                   title: str = "") -> Path:
     """``rows``: {label: positions [T, N, d]}; one column per label, one row per step; PNG."""
     d = mesh_pos.shape[1]
     labels = list(rows)
@@ -56,7 +57,8 @@ def compare_frames(rows: dict, cells, mesh_pos, steps, out, title=""):
     return Path(out)
 
 
-def animate(rows: dict, cells, mesh_pos, out, fps: int = 10, stride: int = 1):
+def animate(rows: dict, cells: np.ndarray, mesh_pos: np.ndarray, out: str | Path, fps: int = 10,
+            stride: int = 1) -> Path:
     """GIF of all labels side by side over time."""
     d = mesh_pos.shape[1]
     labels = list(rows)
@@ -79,8 +81,8 @@ def animate(rows: dict, cells, mesh_pos, out, fps: int = 10, stride: int = 1):
     return Path(out)
 
 
-def validation_curves(runs: dict, out, title="validation rollout RMSE", xlabel="training step",
-                      ylabel="rollout RMSE"):
+def validation_curves(runs: dict, out: str | Path, title: str = "validation rollout RMSE", xlabel: str = "training step",
+                      ylabel: str = "rollout RMSE") -> Path:
     """``runs``: {label: [(x, rmse), ...]}; one line per run, log-scale RMSE (also used for the
     error against rollout step and against wall-clock time)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
