@@ -1,9 +1,10 @@
 """Training steps/s (forward + backward + Adam) of the first version's path (fp32) against the
-bf16-autocast path, measured in the same run, with the achieved GFLOP/s of each
-(``torch.utils.flop_counter``): 2D deformable-plate configs at batch 16, 3D deforming-plate configs
-at batch 2. Prints JSON.
+bf16-autocast path and bf16 + ``torch.compile`` (``train.compile: true``; compile time reported,
+not counted per step), measured in the same run, with the achieved GFLOP/s of each
+(``torch.utils.flop_counter``, counted on the eager model): 2D deformable-plate configs at batch 16,
+3D deforming-plate configs at batch 2. Prints JSON.
 
-Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640]"""
+Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640] [--no-compile]"""
 import argparse
 import json
 import tempfile
@@ -30,14 +31,20 @@ def step_fn(sim, opt, batch):
     return step
 
 
-def measure(cfg, batch, precision, repeats, device):
+def measure(cfg, batch, precision, repeats, device, compiled=False):
     torch.manual_seed(0)
     sim = LearnedSimulator(cfg["model"], precision=precision).to(device)
     opt = torch.optim.Adam(sim.parameters(), 1e-4)
     step = step_fn(sim, opt, batch)
-    for _ in range(2):
-        step()
     with FlopCounterMode(display=False) as counter:
+        step()
+    compile_s = None
+    if compiled:
+        sim.compile()
+        t0 = time.perf_counter()
+        step()
+        compile_s = time.perf_counter() - t0
+    for _ in range(2):
         step()
     times = []
     for _ in range(repeats):
@@ -49,8 +56,12 @@ def measure(cfg, batch, precision, repeats, device):
             torch.cuda.synchronize()
         times.append(time.perf_counter() - t0)
     seconds = sorted(times)[len(times) // 2]
-    return {"s_per_step": seconds, "steps_per_s": 1 / seconds, "gflop_per_step": counter.get_total_flops() / 1e9,
-            "achieved_gflop_per_s": counter.get_total_flops() / 1e9 / seconds}
+    out = {"s_per_step": seconds, "steps_per_s": 1 / seconds, "gflop_per_step": counter.get_total_flops() / 1e9,
+           "achieved_gflop_per_s": counter.get_total_flops() / 1e9 / seconds}
+    if compiled:
+        out["compile_s"] = compile_s
+        out["stayed_compiled"] = sim._compiled is not None
+    return out
 
 
 def main():
@@ -58,6 +69,7 @@ def main():
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--device", default="cpu")
     p.add_argument("--vertices-3d", type=int, default=640, help="3D plate size (Table 3 runs: ~640)")
+    p.add_argument("--no-compile", action="store_true", help="leave out the compiled path")
     args = p.parse_args()
     torch.set_num_threads(1)
     device = resolve_device(args.device)
@@ -79,6 +91,10 @@ def main():
                    "fp32": measure(cfg, batch, "fp32", args.repeats, device),
                    "bf16": measure(cfg, batch, "bf16", args.repeats, device)}
             row["speedup_bf16_over_fp32"] = row["fp32"]["s_per_step"] / row["bf16"]["s_per_step"]
+            if not args.no_compile:
+                row["compiled_bf16"] = measure(cfg, batch, "bf16", args.repeats, device, compiled=True)
+                row["speedup_compiled_over_fp32"] = row["fp32"]["s_per_step"] / row["compiled_bf16"]["s_per_step"]
+            print(json.dumps(row), flush=True)
             out["rows"].append(row)
     print(json.dumps(out, indent=2))
 

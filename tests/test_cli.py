@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import pytest
 
@@ -62,6 +63,29 @@ def test_unknown_config_key_is_named():
     with pytest.raises(ValueError, match=r"unknown config section 'trian'"):
         load_config("sgunet_deformable_plate", ["trian.steps=1"])
     assert load_config("sgunet_deformable_plate", ["train.pushforward=1"])["train"]["pushforward"] == 1
+
+
+@pytest.mark.parametrize("override,message", [
+    ("train.lr=fast", r"config key 'train\.lr' must be a number, got 'fast'"),
+    ("train.batch_size=2.5", r"config key 'train\.batch_size' must be an integer, got 2\.5"),
+    ("model.ratios=[2, x]", r"config key 'model\.ratios' must be a list of integers"),
+    ("model.type=gcn", r"config key 'model\.type' must be 'sgunet' or 'mgn', got 'gcn'"),
+    ("train.compile=maybe", r"config key 'train\.compile' must be true or false"),
+])
+def test_config_values_are_typed(override, message):
+    """The config is checked against its schema: a wrong type names the key and the expected type,
+    in every shipped config; null is allowed only where the schema says so."""
+    import glob
+
+    from sgunet.config import load_config
+
+    with pytest.raises(ValueError, match=message):
+        load_config("sgunet_deformable_plate", [override])
+    for path in glob.glob(str(Path(__file__).resolve().parents[1] / "configs" / "*.yaml")):
+        load_config(path)
+    assert load_config("sgunet_deformable_plate", ["data.contact_radius_h=null"])["data"]["contact_radius_h"] is None
+    with pytest.raises(ValueError, match=r"'train\.lr' must be a number, got None"):
+        load_config("sgunet_deformable_plate", ["train.lr=null"])
 
 
 def test_overrides_may_follow_the_options(plate_data, tmp_path):

@@ -70,6 +70,17 @@ def test_missing_meta_truncated_shard_nan(tmp_path, plate_data):
         store.append("train", 0, t)
 
 
+def test_mesh_checks_run_once_when_stored(tmp_path, plate_data):
+    """The store's validation includes the mesh checks (``validate_mesh``), as DataError naming the
+    field; the training side then builds topologies without checking again."""
+    store = TrajectoryStore(tmp_path / "m", create=True)
+    t = TrajectoryStore(plate_data).load("train", 0)
+    t["cells"] = t["cells"].copy()
+    t["cells"][2, 1] = t["cells"][2, 0]
+    with pytest.raises(DataError, match=r"trajectory train/0: field 'cells': cell 2 repeats a vertex"):
+        store.append("train", 0, t)
+
+
 def test_full_disk_keeps_finished_files(tmp_path, plate_data, monkeypatch):
     import errno
 

@@ -26,33 +26,67 @@ def resolve_config_path(name_or_path: str) -> Path:
     return resolve_named(name_or_path, CONFIG_DIR, ".yaml", "config")
 
 
-# every key a config may hold; a typo is an error that names it instead of a silently ignored setting
-KNOWN_KEYS = {
-    "name": None, "paper": {"table1_parameters", "table1_receptive_field"},
-    "data": {"scenario", "contact_radius", "contact_radius_h", "noise_std", "time_noise", "allow_discontinuous",
-             "cache_mb", "smooth_noise_std", "smooth_noise_hops"},
-    "model": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "gunet_steps", "ratios", "processor_steps",
-              "node_displacement"},
-    "train": {"batch_size", "steps", "lr", "lr_final", "lr_warmup", "lr_schedule", "grad_clip", "loss_on_elements",
-              "valid_every", "valid_trajectories", "valid_steps", "log_every", "checkpoint_every", "seed", "fraction",
-              "precision", "device", "pushforward", "pushforward_after", "compile"},
-    "transfer": {"mapping", "l2sp", "keep_io"},
+# every key a config may hold, with the type of its value; a typo or a wrong type is an error
+# that names the key instead of a silently ignored setting. A tuple lists alternatives: types,
+# None (the key may be null) or the allowed strings.
+INT, NUMBER, FLAG, TEXT, INTS = int, float, bool, str, list
+SCHEMA = {
+    "name": TEXT,
+    "paper": {"table1_parameters": INT, "table1_receptive_field": INT},
+    "data": {"scenario": TEXT, "contact_radius": NUMBER, "contact_radius_h": (NUMBER, None), "noise_std": NUMBER,
+             "time_noise": INT, "allow_discontinuous": FLAG, "cache_mb": NUMBER, "smooth_noise_std": NUMBER,
+             "smooth_noise_hops": INT},
+    "model": {"type": ("sgunet", "mgn"), "dim": (2, 3), "latent": INT, "hidden_layers": INT, "encoder_steps": INT,
+              "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG},
+    "train": {"batch_size": INT, "steps": INT, "lr": NUMBER, "lr_final": NUMBER, "lr_warmup": INT,
+              "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG,
+              "valid_every": INT, "valid_trajectories": INT, "valid_steps": (INT, None), "log_every": INT,
+              "checkpoint_every": INT, "seed": INT, "fraction": INT, "precision": ("fp32", "bf16"), "device": TEXT,
+              "pushforward": INT, "pushforward_after": INT, "compile": FLAG},
+    "transfer": {"mapping": ("uniform", "first-n"), "l2sp": NUMBER, "keep_io": FLAG},
 }
 
 
-def check_keys(cfg: dict, source: str) -> None:
-    """Raise naming the first unknown section or key of ``cfg``."""
+def _fits(value, spec) -> bool:
+    if isinstance(spec, tuple):
+        return any(value is None if s is None else (value == s if not isinstance(s, type) else _fits(value, s))
+                   for s in spec)
+    if spec is FLAG:
+        return isinstance(value, bool)
+    if spec is INT:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if spec is NUMBER:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if spec is INTS:
+        return isinstance(value, list) and all(_fits(v, INT) for v in value)
+    return isinstance(value, spec)
+
+
+def _describe(spec) -> str:
+    names = {FLAG: "true or false", INT: "an integer", NUMBER: "a number", TEXT: "a string", INTS: "a list of integers"}
+    if isinstance(spec, tuple):
+        return " or ".join("null" if s is None else names[s] if isinstance(s, type) else repr(s) for s in spec)
+    return names[spec]
+
+
+def check_config(cfg: dict, source: str) -> None:
+    """Raise naming the first unknown section or key of ``cfg``, or the first value of a wrong type."""
     for section, value in cfg.items():
-        if section not in KNOWN_KEYS:
-            raise ValueError(f"{source}: unknown config section '{section}' (known: {', '.join(KNOWN_KEYS)})")
-        keys = KNOWN_KEYS[section]
-        if keys is not None:
-            if not isinstance(value, dict):
-                raise ValueError(f"{source}: config section '{section}' must be a mapping")
-            unknown = sorted(set(value) - keys)
-            if unknown:
-                raise ValueError(f"{source}: unknown config key '{section}.{unknown[0]}' "
-                                 f"(known in '{section}': {', '.join(sorted(keys))})")
+        if section not in SCHEMA:
+            raise ValueError(f"{source}: unknown config section '{section}' (known: {', '.join(SCHEMA)})")
+        spec = SCHEMA[section]
+        if not isinstance(spec, dict):
+            if not _fits(value, spec):
+                raise ValueError(f"{source}: config key '{section}' must be {_describe(spec)}, got {value!r}")
+            continue
+        if not isinstance(value, dict):
+            raise ValueError(f"{source}: config section '{section}' must be a mapping")
+        for key, item in value.items():
+            if key not in spec:
+                raise ValueError(f"{source}: unknown config key '{section}.{key}' "
+                                 f"(known in '{section}': {', '.join(sorted(spec))})")
+            if not _fits(item, spec[key]):
+                raise ValueError(f"{source}: config key '{section}.{key}' must be {_describe(spec[key])}, got {item!r}")
 
 
 def load_config(name_or_path: str, overrides: Sequence[str] = ()) -> dict:
@@ -63,7 +97,7 @@ def load_config(name_or_path: str, overrides: Sequence[str] = ()) -> dict:
         if section not in cfg:
             raise ValueError(f"{path}: missing section '{section}'")
     cfg = apply_overrides(cfg, overrides)
-    check_keys(cfg, str(path) + (" with overrides" if overrides else ""))
+    check_config(cfg, str(path) + (" with overrides" if overrides else ""))
     return cfg
 
 

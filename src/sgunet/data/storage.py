@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..mesh import MeshError, validate_mesh
+
 FIELDS = {  # name: (dtype, kind, shape description)
     "mesh_pos": ("float32", "static", "[N, d]"),
     "world_pos": ("float32", "dynamic", "[T, N, d]"),
@@ -46,20 +48,20 @@ def _atomic_write_text(path: Path, text: str) -> None:
 
 
 def validate_trajectory(traj: dict, source: str) -> None:
-    """Shapes, index ranges and finiteness of a trajectory dict; raises :class:`DataError`."""
+    """Everything a trajectory dict must satisfy, checked once (readers and the training side rely
+    on it): the mesh (``mesh.validate_mesh``: shapes, NaN, index ranges, repeated vertices,
+    degenerate cells), then the shapes and finiteness of the other fields; raises :class:`DataError`."""
     for name in REQUIRED:
         if name not in traj:
             raise DataError(f"{source}: missing field '{name}'")
     mesh_pos, world_pos, cells = traj["mesh_pos"], traj["world_pos"], traj["cells"]
-    n, d = mesh_pos.shape if mesh_pos.ndim == 2 else (None, None)
-    if d not in (2, 3):
-        raise DataError(f"{source}: field 'mesh_pos' must be [N, 2|3], got {mesh_pos.shape}")
+    try:
+        validate_mesh(mesh_pos, cells, source)
+    except MeshError as exc:
+        raise DataError(str(exc)) from exc
+    n, d = mesh_pos.shape
     if world_pos.ndim != 3 or world_pos.shape[1:] != (n, d):
         raise DataError(f"{source}: field 'world_pos' must be [T, {n}, {d}], got {world_pos.shape}")
-    if cells.ndim != 2 or cells.shape[1] != d + 1:
-        raise DataError(f"{source}: field 'cells' must be [C, {d + 1}], got {cells.shape}")
-    if cells.size and (cells.min() < 0 or cells.max() >= n):
-        raise DataError(f"{source}: field 'cells' indexes vertex {int(cells.max())} of only {n}")
     if traj["node_type"].shape != (n,):
         raise DataError(f"{source}: field 'node_type' must be [{n}], got {traj['node_type'].shape}")
     c = len(cells)

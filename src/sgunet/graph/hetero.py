@@ -63,15 +63,20 @@ class MeshTopology:
 
 
 def build_topology(mesh_pos: np.ndarray, cells: np.ndarray, node_type: np.ndarray, body: np.ndarray | None = None,
-                   lame: np.ndarray | None = None, ratios: Sequence[int] = (), source: str | None = None) -> MeshTopology:
+                   lame: np.ndarray | None = None, ratios: Sequence[int] = (), source: str | None = None,
+                   checked: bool = False) -> MeshTopology:
     """Validate a mesh and build its static edge sets and DFS pooling hierarchy.
 
     Args:
         mesh_pos: rest positions [N, d]; cells [C, d+1]; node_type [N] (MGN codes).
         body: material/body id per cell [C] (default 0); lame: (lam, mu) per cell [C, 2] (default 0).
         ratios: pooling ratio of each GUnet stage; clusters never mix bodies.
+        checked: the mesh was validated already (a stored trajectory: ``storage.validate_trajectory``).
     """
-    points, cells = validate_mesh(mesh_pos, cells, source)
+    if checked:
+        points, cells = np.asarray(mesh_pos, np.float64), np.asarray(cells, np.int64)
+    else:
+        points, cells = validate_mesh(mesh_pos, cells, source)
     n, c = len(points), len(cells)
     node_type = np.asarray(node_type, np.int64)
     if node_type.shape != (n,):

@@ -81,7 +81,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         if k not in self._topo:
             source = f"{self.store.root}/{split}[{position}]"
             self._topo[k] = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"),
-                                           traj.get("lame"), self.ratios, source=source)
+                                           traj.get("lame"), self.ratios, source=source, checked=True)
             self._radius[k] = (self.contact_radius if self.contact_radius_h is None else
                                self.contact_radius_h * mean_edge_length(traj["mesh_pos"], traj["cells"]))
         self._traj[k] = traj
