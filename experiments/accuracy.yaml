@@ -48,3 +48,11 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]"]}
+  # one-step accuracy probes on top of the default recipe: the model is underfit (one-step relative
+  # error ~0.45 on clean validation inputs at 2,000 steps): a higher peak LR, or less input noise
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: lr2e3,
+     overrides: [train.lr=2.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: n1e4,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0001, model.node_displacement=false]}

@@ -279,9 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--limit", type=int)
     s.add_argument("--batch", type=int, default=1, help="trajectories rolled out together as one batch")
     s.add_argument("--json", action="store_true")
-    s.add_argument("--compile", action="store_true",
-                   help="torch.compile the model (slow first step; faster rollouts, see benchmarks/rollout_vs_fea.py)")
-    _add_engine_options(s)
+    _add_engine_options(s, compile=True)
     s.set_defaults(fn=cmd_evaluate)
 
     s = sub.add_parser("render", help="prediction vs ground truth pictures")
@@ -295,9 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--gif", action="store_true")
     s.add_argument("--vtk", action="store_true")
     s.add_argument("--out", required=True)
-    s.add_argument("--compile", action="store_true",
-                   help="torch.compile the model (slow first step; faster rollouts, see benchmarks/rollout_vs_fea.py)")
-    _add_engine_options(s)
+    _add_engine_options(s, compile=True)
     s.set_defaults(fn=cmd_render)
 
     s = sub.add_parser("experiment", help="run (or resume) an experiment grid and write its table")
@@ -316,11 +312,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _add_engine_options(s, precision: bool = True) -> None:
+def _add_engine_options(s, precision: bool = True, compile: bool = False) -> None:
     s.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda or cuda:K")
     if precision:
         s.add_argument("--precision", choices=["fp32", "bf16"],
                        help="model arithmetic: bf16 autocast for the MLPs (default: the config's, fp32)")
+    if compile:
+        s.add_argument("--compile", action="store_true",
+                       help="torch.compile the model (slow first step; faster rollouts, see benchmarks/rollout_vs_fea.py)")
 
 
 def main(argv: list[str] | None = None) -> None:

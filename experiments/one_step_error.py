@@ -1,0 +1,59 @@
+"""How well does a run fit the one-step map? On every third step of 10 validation plates, from the
+true (clean) state: the relative one-step error |Delta x_pred - Delta x_true| / |Delta x_true|
+(root of summed squares over normal nodes), overall, per band of distance to the obstacle and per
+band of time. A rollout cannot be better than its steps: error that is a large fraction of every
+step adds up over the trajectory. Prints JSON.
+
+Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d]"""
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from sgunet.graph.batch import collate
+from sgunet.mesh import NORMAL, OBSTACLE
+from sgunet.train.evaluate import load_run
+from sgunet.train.loop import dataset_for
+
+BANDS = ((0, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, np.inf))
+
+
+def relative(err: np.ndarray, target: np.ndarray, keep: np.ndarray) -> float:
+    return float(np.sqrt((err[keep] ** 2).sum() / max((target[keep] ** 2).sum(), 1e-30)))
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("run")
+    p.add_argument("--data", default="data/accuracy2d")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    sim, cfg = load_run(Path(args.run), "best", device="cpu")
+    ds = dataset_for(cfg, args.data, "valid")
+    err, target, dist, step = [], [], [], []
+    for k in range(min(10, len(ds.items))):
+        world, node_type = ds.trajectory(k)["world_pos"].astype(np.float64), ds.topology(k).node_type
+        normal = node_type == NORMAL
+        for t in range(0, len(world) - 1, 3):
+            sample = ds.sample_at(k, world[t], t)
+            delta = sim.predict_delta(collate([sample])).numpy()
+            obstacle = world[t][node_type == OBSTACLE]
+            d = np.linalg.norm(world[t][normal][:, None] - obstacle[None], axis=-1).min(axis=1)
+            err.append(np.linalg.norm(delta[normal] - sample.target_mesh[normal], axis=1))
+            target.append(np.linalg.norm(sample.target_mesh[normal], axis=1))
+            dist.append(d)
+            step.append(np.full(len(d), t))
+    err, target, dist, step = map(np.concatenate, (err, target, dist, step))
+    everything = np.ones(len(err), bool)
+    out = {"run": args.run, "trajectories": min(10, len(ds.items)), "relative_one_step_error": relative(err, target, everything),
+           "by_distance_to_obstacle": [{"band": [lo, hi if np.isfinite(hi) else None], "nodes": int(((dist >= lo) & (dist < hi)).sum()),
+                                        "relative_error": relative(err, target, (dist >= lo) & (dist < hi))} for lo, hi in BANDS],
+           "by_step": [{"steps": [lo, lo + 10], "relative_error": relative(err, target, (step >= lo) & (step < lo + 10))}
+                       for lo in range(0, int(step.max()) + 1, 10)]}
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
