@@ -59,8 +59,10 @@ class GraphNetBlock(nn.Module):
         lat = self.latent
         first = self.edge_mlp.linears[0]
         w = first.weight
-        h = (nn.functional.linear(x_src, w[:, :lat])[edge_index[0]]
-             + nn.functional.linear(x_tgt, w[:, lat:2 * lat])[edge_index[1]]
+        # index_select, not x[index]: its backward is index_add_, ~10x faster on a CPU than the
+        # index_put_ that advanced indexing's backward runs
+        h = (torch.index_select(nn.functional.linear(x_src, w[:, :lat]), 0, edge_index[0])
+             + torch.index_select(nn.functional.linear(x_tgt, w[:, lat:2 * lat]), 0, edge_index[1])
              + nn.functional.linear(e, w[:, 2 * lat:], first.bias))
         e = e + self.edge_mlp.forward_after_first(h)
         agg = scatter_sum(e, edge_index[1], x_tgt.shape[0])

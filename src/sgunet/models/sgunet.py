@@ -39,12 +39,14 @@ class GUnet(nn.Module):
             h, e = down(h, edge_index, e)
             skips.append((h, e, edge_index))
             h = scatter_mean(h, level.clusters, level.num_coarse)
-            valid = level.edge_map >= 0
-            e = scatter_mean(e[valid], level.edge_map[valid], level.coarse_edge_index.shape[1])
+            num_coarse_edges = level.coarse_edge_index.shape[1]
+            # edges inside one cluster (edge_map -1) are summed into a discarded extra row
+            slot = torch.where(level.edge_map >= 0, level.edge_map, num_coarse_edges)
+            e = scatter_mean(e, slot, num_coarse_edges + 1)[:num_coarse_edges]
             edge_index = level.coarse_edge_index
         h, _ = self.bottom(h, edge_index, e)
         for up, level, (h_skip, e_skip, ei) in reversed(list(zip(self.up_processors, levels, skips))):
-            h = h_skip + h[level.clusters]
+            h = h_skip + torch.index_select(h, 0, level.clusters)
             h, _ = up(h, ei, e_skip)
         return h
 
