@@ -11,14 +11,13 @@ from __future__ import annotations
 import itertools
 import json
 import logging
-import os
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from .atomic import atomic_write_text
 from .parallel import spawn_pool
 
 log = logging.getLogger(__name__)
@@ -51,10 +50,7 @@ def run_list(spec: dict) -> list[dict]:
 
 def _write_json(path: Path, obj) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=2)
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(obj, indent=2))
 
 
 def experiment_splits(spec: dict, seed: int) -> dict:

@@ -12,12 +12,11 @@ a killed run loses at most the trajectory in flight and a finished file is never
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_write, atomic_write_text
 from ..mesh import MeshError, validate_mesh
 
 FIELDS = {  # name: (dtype, kind, shape description)
@@ -36,15 +35,6 @@ SEGMENT_TAG = "_seg_"  # a file of one appended trajectory, not yet packed into 
 
 class DataError(ValueError):
     """Unusable data: the message names the file, the field and the problem."""
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def validate_trajectory(traj: dict, source: str) -> None:
@@ -130,7 +120,7 @@ class TrajectoryStore:
 
     # ---------------------------------------------------------------- metadata
     def _write_meta(self) -> None:
-        _atomic_write_text(self.meta_path, json.dumps(self.meta, indent=2, sort_keys=True))
+        atomic_write_text(self.meta_path, json.dumps(self.meta, indent=2, sort_keys=True))
 
     def update_meta(self, **entries) -> None:
         """Set top-level ``meta.json`` entries (written atomically)."""
@@ -179,24 +169,16 @@ class TrajectoryStore:
         self._write_meta()
 
     def _write_file(self, path: Path, write) -> None:
-        """``write(h5py.File)`` into a temporary file that replaces ``path`` once complete and fsynced."""
+        """``write(h5py.File)`` into ``path``, atomically; a failed write is a DataError naming the file."""
         import h5py
 
-        fd, tmp = tempfile.mkstemp(dir=self.root, prefix=f".{path.name}.", suffix=".tmp")
-        os.close(fd)
-        os.chmod(tmp, 0o644)
-        try:
+        def fill(tmp: Path) -> None:
             with h5py.File(tmp, "w") as f:
                 write(f)
-            with open(tmp, "rb+") as f:
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
+        try:
+            atomic_write(path, fill)
         except OSError as exc:
-            Path(tmp).unlink(missing_ok=True)
             raise DataError(f"cannot write {path}: {exc.strerror or exc} — files already written are intact") from exc
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
 
     def pack(self) -> int:
         """Gather segment files into shards of about ``shard_bytes`` (index order); returns the number

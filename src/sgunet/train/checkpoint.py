@@ -3,11 +3,11 @@ the architecture they are loaded into."""
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import torch
+
+from ..atomic import atomic_write
 
 
 class CheckpointError(ValueError):
@@ -21,14 +21,7 @@ def save_checkpoint(path: str | Path, state: dict) -> None:
     state = dict(state)
     if "config" in state:
         state["config"] = json.dumps(state["config"])
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    os.close(fd)
-    os.chmod(tmp, 0o644)  # mkstemp makes files private; checkpoints are meant to be shared
-    try:
-        torch.save(state, tmp)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
+    atomic_write(path, lambda tmp: torch.save(state, tmp))
 
 
 def load_checkpoint(path: str | Path) -> dict:
