@@ -111,6 +111,18 @@ def main(spec_path="experiments/accuracy.yaml"):
                   + f"; test RMSE {t['rmse_all']['mean']:.4g} ± {t['rmse_all']['std']:.2g} = "
                     f"{t['rmse_vs_rest']['mean']:.3f}× rest, {t['rmse_vs_follow']['mean']:.3f}× rigid follow; "
                     f"@1 {t['rmse_1']['mean']:.3g}, @10 {t['rmse_10']['mean']:.3g}, @50 {t['rmse_50']['mean']:.3g}."]
+    fits = sorted(out.glob("one_step_*.json"))
+    if fits:
+        lines += ["", "One-step fit (`python experiments/one_step_error.py RUN`, 10 validation plates, every third "
+                      "step from the true state): relative one-step error |Δx_pred − Δx_true| / |Δx_true|, overall "
+                      "and by distance to the obstacle.", "",
+                  "| run | overall | " + " | ".join(
+                      f"{b['band'][0]}–{b['band'][1] or '∞'}" for b in json.loads(fits[0].read_text())["by_distance_to_obstacle"]) + " |",
+                  "|---|---|" + "---|" * len(json.loads(fits[0].read_text())["by_distance_to_obstacle"])]
+        for path in fits:
+            fit = json.loads(path.read_text())
+            lines.append(f"| {path.stem.removeprefix('one_step_')} | {fit['relative_one_step_error']:.3f} | "
+                         + " | ".join(f"{b['relative_error']:.2f}" for b in fit["by_distance_to_obstacle"]) + " |")
     lines += [""] + [f"![{p.stem}]({p.name})" for p in pics]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     print(out / "report.md")
