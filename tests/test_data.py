@@ -115,6 +115,11 @@ def test_appends_go_to_segments_and_pack_into_shards(tmp_path, plate_data, monke
         first = first or (tmp_path / "s" / "train_seg_000000.h5").stat().st_mtime_ns
     assert (tmp_path / "s" / "train_seg_000000.h5").stat().st_mtime_ns == first
     assert sorted(p.name for p in (tmp_path / "s").glob("*.h5")) == [f"train_seg_{k:06d}.h5" for k in range(5)]
+    # the entries live in the journal until a pack; a reader replays it, ignoring a line cut by a kill
+    assert "train" not in json.loads((tmp_path / "s" / "meta.json").read_text())["splits"]
+    with open(tmp_path / "s" / "meta.journal.jsonl", "a") as f:
+        f.write('{"split": "train", "ent')
+    assert [e["index"] for e in TrajectoryStore(tmp_path / "s").split_entries("train")] == list(range(5))
     seg_bytes = (tmp_path / "s" / "train_seg_000000.h5").stat().st_size
     store.shard_bytes = int(2.5 * seg_bytes)  # two trajectories per shard
 
@@ -136,6 +141,7 @@ def test_appends_go_to_segments_and_pack_into_shards(tmp_path, plate_data, monke
     assert reopened.pack() == 3  # the first shard was finished and listed before the failure
     names = sorted(p.name for p in (tmp_path / "s").glob("*.h5"))
     assert names == ["train_0000.h5", "train_0001.h5", "train_0002.h5"] and not list((tmp_path / "s").glob(".*"))
+    assert not (tmp_path / "s" / "meta.journal.jsonl").exists()  # folded into meta.json
     entries = TrajectoryStore(tmp_path / "s").split_entries("train")
     assert [e["shard"] for e in entries] == ["train_0000.h5"] * 2 + ["train_0001.h5"] * 2 + ["train_0002.h5"]
     for k, t in enumerate(trajs):

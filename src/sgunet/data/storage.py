@@ -5,6 +5,7 @@ Layout of a data set folder::
     meta.json                 description of fields, splits, sizes (DeepMind-style)
     train_0000.h5 ...         shards; group ``traj_000042`` holds one trajectory
     train_seg_000043.h5       one appended trajectory not yet packed (``TrajectoryStore.pack``)
+    meta.journal.jsonl        entries appended since meta.json was written (folded in by ``pack``)
 
 Every write goes to a temporary file that is renamed into place (``os.replace``) when complete, so
 a killed run loses at most the trajectory in flight and a finished file is never left half-written.
@@ -12,6 +13,7 @@ a killed run loses at most the trajectory in flight and a finished file is never
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +33,7 @@ FIELDS = {  # name: (dtype, kind, shape description)
 }
 REQUIRED = ("mesh_pos", "world_pos", "cells", "node_type")
 SEGMENT_TAG = "_seg_"  # a file of one appended trajectory, not yet packed into a shard
+JOURNAL = "meta.journal.jsonl"  # entries appended since meta.json was last written, one JSON line each
 
 
 class DataError(ValueError):
@@ -102,6 +105,7 @@ class TrajectoryStore:
     def __init__(self, root, create: bool = False, shard_bytes: int = 64 << 20):
         self.root = Path(root)
         self.meta_path = self.root / "meta.json"
+        self.journal_path = self.root / JOURNAL
         self.shard_bytes = shard_bytes
         if create:
             self.root.mkdir(parents=True, exist_ok=True)
@@ -117,10 +121,47 @@ class TrajectoryStore:
         except json.JSONDecodeError as exc:
             raise DataError(f"{self.meta_path}: not valid JSON ({exc})") from exc
         self.meta.setdefault("splits", {})
+        self._positions = {split: {e["index"]: i for i, e in enumerate(sm["trajectories"])}
+                           for split, sm in self.meta["splits"].items()}
+        self._replay_journal()
 
     # ---------------------------------------------------------------- metadata
     def _write_meta(self) -> None:
+        """``meta.json`` with everything known, written atomically; the journal is then redundant."""
         atomic_write_text(self.meta_path, json.dumps(self.meta, indent=2, sort_keys=True))
+        self.journal_path.unlink(missing_ok=True)
+
+    def _set_entry(self, split: str, entry: dict) -> None:
+        split_meta = self.meta["splits"].setdefault(split, {"trajectories": []})
+        positions = self._positions.setdefault(split, {})
+        if entry["index"] in positions:
+            split_meta["trajectories"][positions[entry["index"]]] = entry
+        else:
+            positions[entry["index"]] = len(split_meta["trajectories"])
+            split_meta["trajectories"].append(entry)
+        split_meta["size"] = len(split_meta["trajectories"])
+
+    def _journal(self, split: str, entry: dict) -> None:
+        """Record one new entry: a line appended to the journal and fsynced (constant cost, unlike
+        rewriting ``meta.json``, whose size grows with the data set)."""
+        with open(self.journal_path, "a") as f:
+            f.write(json.dumps({"split": split, "entry": entry}) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self._set_entry(split, entry)
+
+    def _replay_journal(self) -> None:
+        if not self.journal_path.exists():
+            return
+        lines = self.journal_path.read_text().splitlines()
+        for number, line in enumerate(lines):
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError as exc:
+                if number == len(lines) - 1:  # the line being written when a run was killed
+                    break
+                raise DataError(f"{self.journal_path}: line {number + 1} is not valid JSON ({exc})") from exc
+            self._set_entry(record["split"], record["entry"])
 
     def update_meta(self, **entries) -> None:
         """Set top-level ``meta.json`` entries (written atomically)."""
@@ -145,9 +186,10 @@ class TrajectoryStore:
         """Add trajectory ``index`` of ``split`` (replacing an earlier one of that index).
 
         Constant cost: the trajectory goes into a segment file of its own (written to a temporary
-        file, fsynced and renamed into place, then listed in ``meta.json``), so a killed run loses at
-        most the trajectory in flight and no earlier file is touched. :meth:`pack` later gathers
-        segments into shards of about ``shard_bytes``."""
+        file, fsynced and renamed into place), then one line in the journal beside ``meta.json``
+        lists it; a killed run loses at most the trajectory in flight and no earlier file is
+        touched. :meth:`pack` later gathers segments into shards of about ``shard_bytes`` and folds
+        the journal into ``meta.json``."""
         validate_trajectory(traj, f"trajectory {split}/{index}")
         arrays = {k: np.asarray(v) for k, v in traj.items() if k != "attrs"}
         group = f"traj_{index:06d}"
@@ -163,10 +205,7 @@ class TrajectoryStore:
         self._write_file(segment, write)
         entry = {"index": index, "shard": segment.name, "group": group, "num_nodes": int(arrays["mesh_pos"].shape[0]),
                  "num_cells": int(arrays["cells"].shape[0]), "num_steps": int(arrays["world_pos"].shape[0])}
-        split_meta = self.meta["splits"].setdefault(split, {"trajectories": []})
-        split_meta["trajectories"] = [e for e in split_meta["trajectories"] if e["index"] != index] + [entry]
-        split_meta["size"] = len(split_meta["trajectories"])
-        self._write_meta()
+        self._journal(split, entry)
 
     def _write_file(self, path: Path, write) -> None:
         """``write(h5py.File)`` into ``path``, atomically; a failed write is a DataError naming the file."""
@@ -216,6 +255,7 @@ class TrajectoryStore:
                     e["shard"] = name
                 moved += len(chunk)
                 self._write_meta()
+        self._write_meta()
         listed = {e["shard"] for sm in self.meta["splits"].values() for e in sm["trajectories"]}
         for path in self.root.glob("*.h5"):
             if path.name not in listed:
