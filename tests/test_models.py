@@ -98,3 +98,14 @@ def test_bad_model_config():
         build_model({"type": "gcn"})
     with pytest.raises(ValueError, match="ratios"):
         build_model(small_cfg("sgunet", ratios=[0]))
+
+
+def test_pool8_config_differs_from_its_table1_row_only_in_the_pooling_ratio():
+    """``sgunet_deformable_plate_pool8`` is the Table 1 2D row with ratio 8: same recipe, same weights."""
+    row, pool8 = load_config("sgunet_deformable_plate"), load_config("sgunet_deformable_plate_pool8")
+    assert {k: v for k, v in pool8["model"].items() if k != "ratios"} == \
+        {k: v for k, v in row["model"].items() if k != "ratios"}
+    assert pool8["model"]["ratios"] == [8] and row["model"]["ratios"] == [2]
+    assert all(pool8[s] == row[s] for s in ("data", "train", "transfer"))
+    assert parameter_count(build_model(pool8["model"])) == parameter_count(build_model(row["model"]))
+    assert receptive_field(pool8["model"]) == 27
