@@ -104,8 +104,9 @@ def main(spec_path="experiments/accuracy.yaml"):
         hist = {h["step"]: h["valid_rmse"] for h in rec["history"]}
         best = {n: min(v for k, v in hist.items() if k <= n) for n in (1000, 2000, 3000, 4000) if n <= max(hist)}
         t = rec["test"]
-        lines += ["", f"**{path.stem}** (`sgunet train sgunet_deformable_plate` with the configs' recipe, "
-                      f"{rec['steps']} steps, seed {rec['seed']}, {rec['wall_time_s'] / 60:.0f} min on one shared core): "
+        precision = rec["config"]["train"].get("precision", "fp32")
+        lines += ["", f"**{path.stem}** (`sgunet train {rec['config']['name']}` with the config's recipe, "
+                      f"{rec['steps']} steps, {precision}, seed {rec['seed']}, {rec['wall_time_s'] / 60:.0f} min on one shared core): "
                       "best validation RMSE up to step " + ", ".join(f"{n}: {v:.4g}" for n, v in best.items())
                   + (f" ({100 * (1 - best[3000] / best[1000]):.0f}% better at 3,000 than at 1,000)" if 3000 in best else "")
                   + f"; test RMSE {t['rmse_all']['mean']:.4g} ± {t['rmse_all']['std']:.2g} = "
@@ -128,6 +129,60 @@ def main(spec_path="experiments/accuracy.yaml"):
     print(out / "report.md")
 
 
+def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
+    """Summary lines for README.md, made from the run JSONs (never typed)."""
+    spec = load_spec(spec_path)
+    out = Path(spec["out"])
+    runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
+    by_tag = {}
+    for r in runs:
+        by_tag.setdefault(r["tag"], []).append(r)
+    lines = [f"2D plate, SguNet, {spec['steps']} steps at batch 8, test split (20 plates), mean ± std over seeds; "
+             "× rest / × rigid follow: the model's mean RMSE over that predictor's on the same trajectories:"]
+    for tag in [g["tag"] for g in spec["grid"]]:
+        rs = by_tag.get(tag, [])
+        if len(rs) < 3:
+            continue
+        test = [r["scores"]["test"]["rmse_all"]["mean"] for r in rs]
+        ratio = [r["scores"]["test"]["rmse_all"]["mean"] / r["scores"]["test"]["rest_rmse_all"]["mean"] for r in rs]
+        valid = [r["best_valid_rmse"] for r in rs]
+        growth = [r["scores"]["test"]["rmse_50"]["mean"] / r["scores"]["test"]["rmse_1"]["mean"] for r in rs]
+        lines.append(f"- `{tag}` ({len(rs)} seeds): best validation {fmt(valid)}; test {fmt(test)} = "
+                     f"{np.mean(ratio):.3f}× rest; rmse_50 / rmse_1 {np.mean(growth):.0f}")
+    if len(by_tag.get("r8", [])) >= 3 and len(by_tag.get("lr1e3nodisp", [])) >= 3:
+        a = [r["scores"]["test"]["rmse_all"]["mean"] for r in by_tag["r8"]]
+        b = [r["scores"]["test"]["rmse_all"]["mean"] for r in by_tag["lr1e3nodisp"]]
+        lines.append(f"- pooling ratio 8 vs Table 1's 2, same recipe: Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.3f}")
+    for path in sorted(out.glob("default_*.json")) + sorted(out.glob("pool8_*.json")):
+        rec = json.loads(path.read_text())
+        t = rec["test"]
+        lines.append(f"- `{path.stem}` (`{rec['config']['name']}`, {rec['steps']} steps, "
+                     f"{rec['config']['train'].get('precision', 'fp32')}, {rec['wall_time_s'] / 60:.0f} min on one shared core, 1 seed): "
+                     f"test {t['rmse_all']['mean']:.4g} = {t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest, "
+                     f"{t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× rigid follow; "
+                     f"rmse_50 / rmse_1 {t['rmse_50']['mean'] / t['rmse_1']['mean']:.0f}")
+    for path in sorted(Path("results/accuracy3d/runs").glob("*.json")):
+        r = json.loads(path.read_text())
+        t = r["scores"]["test"]
+        lines.append(f"- 3D plate (`experiments/accuracy3d.yaml`, {r['steps']} steps, {r['wall_time_s'] / 60:.0f} min of one shared "
+                     f"core, 1 seed): test {t['rmse_all']['mean']:.4g} = {t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× "
+                     f"rigid follow, {t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest")
+    for path in sorted(out.glob("one_step_*.json")):
+        fit = json.loads(path.read_text())
+        lines.append(f"- one-step relative error from true states, `{path.stem.removeprefix('one_step_')}`: "
+                     f"{fit['relative_one_step_error']:.2f}")
+    return lines
+
+
+def update_readme() -> None:
+    readme = Path("README.md")
+    text = readme.read_text()
+    start, end = "<!-- accuracy:start -->", "<!-- accuracy:end -->"
+    head, rest = text.split(start)
+    _, tail = rest.split(end)
+    readme.write_text(head + start + "\n" + "\n".join(readme_block()) + "\n" + end + tail)
+
+
 def record_long(run_dir: str, out: str = "results/accuracy") -> None:
     run = Path(run_dir)
     summary = json.loads((run / "summary.json").read_text())
@@ -140,6 +195,9 @@ def record_long(run_dir: str, out: str = "results/accuracy") -> None:
 
 if __name__ == "__main__":
     args = sys.argv[1:]
+    if "--readme" in args:
+        update_readme()
+        sys.exit(0)
     if "--long" in args:
         i = args.index("--long")
         record_long(args[i + 1])
