@@ -28,6 +28,11 @@ def fmt(values, digits=4):
     return f"{m['mean']:.{digits}g} ± {m['std']:.2g}"
 
 
+def long_runs(out: Path) -> list[Path]:
+    """The single long runs recorded with ``--long`` (one JSON each)."""
+    return sorted(out.glob("default_*.json")) + sorted(out.glob("pool8_*.json"))
+
+
 def loss_spike(run_dir: Path) -> float:
     """Largest logged training loss (mean over each log interval) over the running median of the
     ten intervals before it."""
@@ -99,7 +104,7 @@ def main(spec_path="experiments/accuracy.yaml"):
     if curves_err:
         pics.append(validation_curves(curves_err, out / "test_error_vs_rollout_step.png",
                                       "test RMSE at each rollout step", xlabel="rollout step", ylabel="RMSE"))
-    for path in sorted(out.glob("default_*.json")):
+    for path in long_runs(out):
         rec = json.loads(path.read_text())
         hist = {h["step"]: h["valid_rmse"] for h in rec["history"]}
         best = {n: min(v for k, v in hist.items() if k <= n) for n in (1000, 2000, 3000, 4000) if n <= max(hist)}
@@ -153,7 +158,7 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         a = [r["scores"]["test"]["rmse_all"]["mean"] for r in by_tag["r8"]]
         b = [r["scores"]["test"]["rmse_all"]["mean"] for r in by_tag["lr1e3nodisp"]]
         lines.append(f"- pooling ratio 8 vs Table 1's 2, same recipe: Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.3f}")
-    for path in sorted(out.glob("default_*.json")) + sorted(out.glob("pool8_*.json")):
+    for path in long_runs(out):
         rec = json.loads(path.read_text())
         t = rec["test"]
         lines.append(f"- `{path.stem}` (`{rec['config']['name']}`, {rec['steps']} steps, "
