@@ -5,17 +5,13 @@ band of time. A rollout cannot be better than its steps: error that is a large f
 step adds up over the trajectory. Prints JSON.
 
 Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d]"""
-import argparse
 import json
-from pathlib import Path
 
 import numpy as np
-import torch
+from rollout_diagnostic import validation_run  # same folder: the run and data set loading
 
 from sgunet.graph.batch import collate
 from sgunet.mesh import NORMAL, OBSTACLE
-from sgunet.train.evaluate import load_run
-from sgunet.train.loop import dataset_for
 
 BANDS = ((0, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, np.inf))
 
@@ -25,13 +21,7 @@ def relative(err: np.ndarray, target: np.ndarray, keep: np.ndarray) -> float:
 
 
 def main():
-    p = argparse.ArgumentParser()
-    p.add_argument("run")
-    p.add_argument("--data", default="data/accuracy2d")
-    args = p.parse_args()
-    torch.set_num_threads(1)
-    sim, cfg = load_run(Path(args.run), "best", device="cpu")
-    ds = dataset_for(cfg, args.data, "valid")
+    args, sim, ds = validation_run()
     err, target, dist, step = [], [], [], []
     for k in range(min(10, len(ds.items))):
         world, node_type = ds.trajectory(k)["world_pos"].astype(np.float64), ds.topology(k).node_type

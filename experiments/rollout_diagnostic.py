@@ -17,14 +17,19 @@ from sgunet.train.loop import dataset_for
 from sgunet.train.rollout import advance, rollout
 
 
-def main():
+def validation_run():
+    """(args, simulator of RUN's best checkpoint on the CPU, its validation data set) from the command line."""
     p = argparse.ArgumentParser()
     p.add_argument("run")
     p.add_argument("--data", default="data/accuracy2d")
     args = p.parse_args()
     torch.set_num_threads(1)
     sim, cfg = load_run(Path(args.run), "best", device="cpu")
-    ds = dataset_for(cfg, args.data, "valid")
+    return args, sim, dataset_for(cfg, args.data, "valid")
+
+
+def main():
+    args, sim, ds = validation_run()
     corrected, final = [], []
     for k in range(min(10, len(ds.items))):
         traj, topo = ds.trajectory(k), ds.topology(k)
