@@ -20,4 +20,4 @@ overrides: [train.batch_size=2, train.valid_every=500, train.valid_trajectories=
 evaluate: [test]
 models: {sgunet: sgunet_deforming_plate}
 grid:
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: default}

@@ -166,12 +166,14 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
                      f"test {t['rmse_all']['mean']:.4g} = {t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest, "
                      f"{t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× rigid follow; "
                      f"rmse_50 / rmse_1 {t['rmse_50']['mean'] / t['rmse_1']['mean']:.0f}")
-    for path in sorted(Path("results/accuracy3d/runs").glob("*.json")):
-        r = json.loads(path.read_text())
-        t = r["scores"]["test"]
-        lines.append(f"- 3D plate (`experiments/accuracy3d.yaml`, {r['steps']} steps, {r['wall_time_s'] / 60:.0f} min of one shared "
-                     f"core, 1 seed): test {t['rmse_all']['mean']:.4g} = {t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× "
-                     f"rigid follow, {t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest")
+    runs3d = [json.loads(p.read_text()) for p in sorted(Path("results/accuracy3d/runs").glob("*.json"))]
+    if runs3d:
+        t3 = [r["scores"]["test"] for r in runs3d]
+        lines.append(f"- 3D plate (`experiments/accuracy3d.yaml`, {runs3d[0]['steps']} steps, "
+                     f"{np.mean([r['wall_time_s'] for r in runs3d]) / 60:.0f} min of one shared core per run, "
+                     f"{len(runs3d)} seed{'s' if len(runs3d) > 1 else ''}): test {fmt([t['rmse_all']['mean'] for t in t3])} = "
+                     f"{fmt([t['rmse_all']['mean'] / t['follow_rmse_all']['mean'] for t in t3], 3)}× rigid follow, "
+                     f"{fmt([t['rmse_all']['mean'] / t['rest_rmse_all']['mean'] for t in t3], 3)}× rest")
     for path in sorted(out.glob("one_step_*.json")):
         fit = json.loads(path.read_text())
         lines.append(f"- one-step relative error from true states, `{path.stem.removeprefix('one_step_')}`: "
