@@ -179,7 +179,7 @@ class TrajectoryStore:
 
     def existing(self, split: str) -> set[int]:
         """Indices of ``split`` already stored (what a resumed generation skips)."""
-        return {e["index"] for e in self.meta["splits"].get(split, {}).get("trajectories", [])}
+        return set(self._positions.get(split, {}))
 
     # ---------------------------------------------------------------- writing
     def append(self, split: str, index: int, traj: dict) -> None:
