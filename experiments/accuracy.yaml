@@ -56,3 +56,21 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: n1e4,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0001, model.node_displacement=false]}
+  # the last step's motion x^t - x^{t-1} as node inputs (model.history, beyond the paper): on the
+  # validation plates repeating the last step is a one-step predictor with relative error 0.09,
+  # against 0.39-0.49 for the trained models above from one state
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: hist8,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.history=true]}
+  # history plus pushforward: the model's own last step as the input motion (as in a rollout)
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: hist8pf,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.history=true,
+                 train.pushforward=1, train.pushforward_after=250]}
+  # a second pooling stage (ratios 8 then 4: mesh receptive field 99) or a wider latent (128) on top of r8
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8x4,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8, 4]"]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8w128,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.latent=128]}

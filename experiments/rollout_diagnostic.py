@@ -37,7 +37,7 @@ def main():
         pred, _ = rollout(sim, traj, topo, ds.radius(k))
         normal = topo.node_type == NORMAL
         for t in (5, 25, 45):
-            (x,) = advance(sim, [topo], [mesh_pos], [pred[t]], [world[t + 1]], ds.radius(k))
+            (x,) = advance(sim, [topo], [mesh_pos], [pred[t]], [world[t + 1]], ds.radius(k), previous=[pred[t - 1]])
             error = (pred[t] - world[t])[normal].ravel()
             step_error = ((x - pred[t]) - (world[t + 1] - world[t]))[normal].ravel()
             corrected.append(float(-(step_error @ error) / (error @ error + 1e-30)))

@@ -10,7 +10,7 @@ from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, la
 from sgunet.graph.batch import collate
 from sgunet.train.loop import _lr_lambda, pushforward_batch
 from sgunet.train.metrics import baseline_rmse, trivial_predictions
-from sgunet.train.rollout import advance
+from sgunet.train.rollout import advance, rollout
 from sgunet.train.simulator import LearnedSimulator
 
 from helpers import small_cfg
@@ -193,3 +193,34 @@ def test_node_displacement_features_can_be_left_out(plate_data):
     inputs = sim._inputs(batch)
     assert (inputs["x_mesh"][:, 4:6] == 0).all() and (inputs["x_elem"][:, 2:4] == 0).all()
     assert (sim.normalizers.inputs(batch)["x_mesh"][:, 4:6] != 0).any()
+
+
+def test_history_features_are_the_last_step_motion(plate_data):
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True)
+    world, cells = ds.trajectory(0)["world_pos"].astype(np.float64), ds.topology(0).cells
+    plain = TrajectoryDataset(plate_data, "train", [2], 0.12)[5]
+    s = ds[5]
+    np.testing.assert_allclose(s.x_mesh[:, :-2], plain.x_mesh)
+    np.testing.assert_allclose(s.x_mesh[:, -2:], world[5] - world[4], atol=1e-6)
+    np.testing.assert_allclose(s.x_elem[:, -2:], (world[5] - world[4])[cells].mean(axis=1), atol=1e-6)
+    assert (ds[0].x_mesh[:, -2:] == 0).all()  # t = 0: no motion before the first step
+
+
+def test_history_simulator_rolls_out_with_its_own_previous_state(plate_data):
+    cfg = small_cfg(history=True)
+    sim = LearnedSimulator(cfg)
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True)
+    sim(collate([ds[5], ds[30]]), accumulate=True)
+    traj, topo = ds.trajectory(0), ds.topology(0)
+    world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
+    with pytest.raises(ValueError, match="previous states"):
+        advance(sim, [topo], [mesh_pos], [world[3]], [world[4]], 0.12)
+    (x4,) = advance(sim, [topo], [mesh_pos], [world[3]], [world[4]], 0.12, previous=[world[2]])
+    expected = sim.predict_delta(collate([ds.sample_at(0, world[3], 3)])).numpy()
+    normal = topo.node_type == 0
+    np.testing.assert_allclose((x4 - world[3])[normal], expected[normal], atol=1e-5)
+    # a rollout feeds its own last two states back: the history columns are its own last step
+    seen = []
+    pred, _ = rollout(None, traj, topo, 0.12, 4, predict_delta=lambda b: seen.append(b) or sim.predict_delta(b))
+    assert (seen[0].x_mesh[:, -2:] == 0).all()
+    np.testing.assert_allclose(seen[3].x_mesh[:, -2:].numpy(), pred[3] - pred[2], atol=1e-6)

@@ -37,7 +37,7 @@ SCHEMA = {
              "time_noise": INT, "allow_discontinuous": FLAG, "cache_mb": NUMBER, "smooth_noise_std": NUMBER,
              "smooth_noise_hops": INT},
     "model": {"type": ("sgunet", "mgn"), "dim": (2, 3), "latent": INT, "hidden_layers": INT, "encoder_steps": INT,
-              "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG},
+              "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG, "history": FLAG},
     "train": {"batch_size": INT, "steps": INT, "lr": NUMBER, "lr_final": NUMBER, "lr_warmup": INT,
               "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG,
               "valid_every": INT, "valid_trajectories": INT, "valid_steps": (INT, None), "log_every": INT,

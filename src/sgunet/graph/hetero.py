@@ -9,6 +9,9 @@ Features at time t (appendix B.4, plus MeshGraphNets' prescribed motion of kinem
   mesh node     one-hot(node type, 4) | x^t - x^0 | (x^{t+1} - x^t if kinematic else 0)
   element node  lam | mu | x^t - x^0
   every edge    x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t|,  x_ij = x_src - x_tgt
+With a previous state x^{t-1} (models with ``history``, beyond the paper) mesh and element nodes
+also get the last step's motion x^t - x^{t-1}: in a quasi-static load path the next step is close to
+the last one, which a single state cannot show.
 Targets: Delta x = x^{t+1} - x^t of mesh and element nodes.
 """
 from __future__ import annotations
@@ -141,13 +144,14 @@ def edge_features(edges: np.ndarray, src_t: np.ndarray, tgt_t: np.ndarray, src_0
 
 
 def build_sample(topo: MeshTopology, mesh_pos: np.ndarray, x_t: np.ndarray, x_next: np.ndarray,
-                 contact_radius: float) -> GraphSample:
+                 contact_radius: float, x_prev: np.ndarray | None = None) -> GraphSample:
     """Graph arrays of one time step: features, edge sets, pooled levels, targets and loss masks.
 
     Args:
         topo: the mesh's static part; mesh_pos [N, d] rest positions; x_t [N, d] current positions;
         x_next [N, d] next positions (read at kinematic nodes as their prescribed motion, and for
-        the targets); contact_radius: absolute element-node contact radius."""
+        the targets); contact_radius: absolute element-node contact radius;
+        x_prev [N, d]: positions x^{t-1} for the history columns (None: no history columns)."""
     if topo.mesh_pos is not None and topo.mesh_pos.shape == mesh_pos.shape and np.array_equal(topo.mesh_pos, mesh_pos):
         rest = topo.rest_edge_attr
     else:  # a topology built from other rest positions: recompute the rest geometry
@@ -160,9 +164,13 @@ def build_sample(topo: MeshTopology, mesh_pos: np.ndarray, x_t: np.ndarray, x_ne
     contact = contact_edges(e_t, topo.body, contact_radius)
     elem_kinematic = kinematic[topo.cells].all(axis=1)
     em = topo.me[::-1].copy()
+    mesh_cols, elem_cols = [onehot, x_t - mesh_pos, motion], [topo.lame, e_t - e_0]
+    if x_prev is not None:
+        mesh_cols.append(x_t - x_prev)
+        elem_cols.append(e_t - element_positions(x_prev, topo.cells))
     return GraphSample(
-        x_mesh=np.concatenate([onehot, x_t - mesh_pos, motion], axis=1).astype(np.float32),
-        x_elem=np.concatenate([topo.lame, e_t - e_0], axis=1).astype(np.float32),
+        x_mesh=np.concatenate(mesh_cols, axis=1).astype(np.float32),
+        x_elem=np.concatenate(elem_cols, axis=1).astype(np.float32),
         edge_sets={
             "mm": EdgeSet(topo.mm, edge_features(topo.mm, x_t, x_t, mesh_pos, mesh_pos, rest.get("mm"))),
             "ee": EdgeSet(topo.ee, edge_features(topo.ee, e_t, e_t, e_0, e_0, rest.get("ee"))),

@@ -13,7 +13,8 @@ MODEL_KEYS = {"sgunet": {"type", "dim", "latent", "hidden_layers", "encoder_step
 
 
 def build_model(cfg: dict) -> SguNet | MeshGraphNet:
-    """cfg: {type: sgunet|mgn, dim, latent, hidden_layers, encoder_steps, gunet_steps + ratios | processor_steps}."""
+    """cfg: {type: sgunet|mgn, dim, latent, hidden_layers, encoder_steps, gunet_steps + ratios | processor_steps},
+    optional ``history`` (inputs include the last step's motion, see ``sgunet.graph.hetero``)."""
     kind = cfg.get("type")
     if kind not in MODEL_KEYS:
         raise ValueError(f"model.type must be 'sgunet' or 'mgn', got {kind!r}")
@@ -21,7 +22,7 @@ def build_model(cfg: dict) -> SguNet | MeshGraphNet:
     if missing:
         raise ValueError(f"model config lacks {sorted(missing)} for type '{kind}'")
     common = dict(dim=cfg["dim"], latent=cfg["latent"], encoder_steps=cfg["encoder_steps"],
-                  hidden_layers=cfg["hidden_layers"])
+                  hidden_layers=cfg["hidden_layers"], history=bool(cfg.get("history", False)))
     if kind == "sgunet":
         ratios = [int(r) for r in cfg["ratios"]]
         if any(r < 1 for r in ratios):

@@ -16,17 +16,19 @@ from .layers import MLP, GraphNetBlock, Processor
 EDGE_INPUTS = tuple(EDGE_SETS)
 
 
-def feature_sizes(dim: int, num_node_types: int = 4) -> dict:
-    """Raw feature widths for a d-dimensional mesh (see ``sgunet.graph.hetero``)."""
-    return {"mesh": num_node_types + 2 * dim, "elem": 2 + dim, "edge": 2 * dim + 2, "out": dim}
+def feature_sizes(dim: int, num_node_types: int = 4, history: bool = False) -> dict:
+    """Raw feature widths for a d-dimensional mesh (see ``sgunet.graph.hetero``); ``history`` adds
+    the last step's motion x^t - x^{t-1} (d columns) to mesh and element nodes."""
+    extra = dim if history else 0
+    return {"mesh": num_node_types + 2 * dim + extra, "elem": 2 + dim + extra, "edge": 2 * dim + 2, "out": dim}
 
 
 class Encoder(nn.Module):
     """Node/edge MLPs to the latent size, then Processors M->M, E->E (with contact) and M->E."""
 
-    def __init__(self, dim: int, latent: int, steps: int, hidden_layers: int = 2):
+    def __init__(self, dim: int, latent: int, steps: int, hidden_layers: int = 2, history: bool = False):
         super().__init__()
-        sizes = feature_sizes(dim)
+        sizes = feature_sizes(dim, history=history)
         self.mesh_mlp = MLP(sizes["mesh"], latent, latent, hidden_layers)
         self.elem_mlp = MLP(sizes["elem"], latent, latent, hidden_layers)
         self.edge_mlps = nn.ModuleDict({k: MLP(sizes["edge"], latent, latent, hidden_layers) for k in EDGE_INPUTS})
@@ -66,10 +68,10 @@ class Decoder(nn.Module):
 class MeshSimulator(nn.Module):
     """Encoder -> ``process`` (GUnet or flat Processor on G^E) -> Decoder."""
 
-    def __init__(self, dim: int, latent: int, encoder_steps: int, hidden_layers: int = 2):
+    def __init__(self, dim: int, latent: int, encoder_steps: int, hidden_layers: int = 2, history: bool = False):
         super().__init__()
         self.dim, self.latent = dim, latent
-        self.encoder = Encoder(dim, latent, encoder_steps, hidden_layers)
+        self.encoder = Encoder(dim, latent, encoder_steps, hidden_layers, history)
         self.decoder = Decoder(dim, latent, hidden_layers)
 
     def process(self, batch: GraphBatch, h_elem: torch.Tensor, e_elem: torch.Tensor) -> torch.Tensor:  # pragma: no cover

@@ -44,12 +44,14 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         items: explicit ``[(split, position), ...]`` instead of all of ``split`` (reshuffled splits).
         allow_discontinuous: accept trajectories that jump between equilibrium branches (see
             ``storage.check_continuity``); refused with a clear error by default.
+        history: samples carry the last step's motion x^t - x^{t-1} (models with ``model.history``;
+            the stored x^{t-1}, x^0 at t = 0; the training noise on x^t is noise on that motion too).
     """
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
                  contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0,
-                 smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16):
+                 smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16, history: bool = False):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -59,7 +61,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.items = [(str(items[i][0]), int(items[i][1])) for i in keep]
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
         self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
-        self.time_noise = int(time_noise)
+        self.time_noise, self.history = int(time_noise), bool(history)
         self.smooth_noise_std, self.smooth_noise_hops = float(smooth_noise_std), int(smooth_noise_hops)
         self._radius, self._topo, self._smoother = {}, {}, {}
         self._traj: OrderedDict[int, dict] = OrderedDict()
@@ -145,11 +147,15 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         rms = np.sqrt(np.mean(field[normal > 0] ** 2)) if normal.any() else 0.0
         return field * (rng.uniform(0.0, self.smooth_noise_std) / rms) if rms > 0 else field
 
-    def sample_at(self, k: int, x_t: np.ndarray, t: int) -> GraphSample:
-        """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t."""
+    def sample_at(self, k: int, x_t: np.ndarray, t: int, x_prev: np.ndarray | None = None) -> GraphSample:
+        """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t; with
+        ``history``, ``x_prev`` [N, d] is x^{t-1} (default: the stored one)."""
         traj = self.trajectory(k)
+        if self.history and x_prev is None:
+            x_prev = traj["world_pos"][max(t - 1, 0)].astype(np.float64)
         return build_sample(self.topology(k), traj["mesh_pos"].astype(np.float64), x_t,
-                            traj["world_pos"][t + 1].astype(np.float64), self.radius(k))
+                            traj["world_pos"][t + 1].astype(np.float64), self.radius(k),
+                            x_prev if self.history else None)
 
     def __getitem__(self, item: int | tuple[int, int]) -> GraphSample:
         index, noise_seed = item if isinstance(item, tuple) else (item, 0)

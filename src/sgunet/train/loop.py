@@ -35,6 +35,7 @@ def dataset_for(cfg: dict, data_dir: str | Path, split: str, **kwargs) -> Trajec
     dc = cfg["data"]
     kwargs.setdefault("allow_discontinuous", bool(dc.get("allow_discontinuous", False)))
     kwargs.setdefault("cache_mb", float(dc.get("cache_mb", 4096)))
+    kwargs.setdefault("history", bool(cfg["model"].get("history", False)))
     return TrajectoryDataset(data_dir, split, ratios_of(cfg["model"]), dc["contact_radius"],
                              contact_radius_h=dc.get("contact_radius_h"), **kwargs)
 
@@ -99,6 +100,8 @@ def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, i
     located = [dataset.locate(index) for index, _ in items]
     starts = [max(t - unroll, 0) for _, t in located]
     states = [dataset.noisy_state(k, t0, seed) for (k, _), t0, (_, seed) in zip(located, starts, items)]
+    previous = [dataset.trajectory(k)["world_pos"][max(t0 - 1, 0)].astype(np.float64)
+                for (k, _), t0 in zip(located, starts)]
     for j in range(unroll):
         active = [n for n, ((_, t), t0) in enumerate(zip(located, starts)) if t0 + j < t]
         if not active:
@@ -108,10 +111,11 @@ def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, i
                       [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
                       [states[n] for n in active],
                       [dataset.trajectory(k)["world_pos"][starts[n] + j + 1].astype(np.float64)
-                       for k, n in zip(ks, active)], [dataset.radius(k) for k in ks])
+                       for k, n in zip(ks, active)], [dataset.radius(k) for k in ks],
+                      previous=[previous[n] for n in active])
         for n, x in zip(active, new):
-            states[n] = x
-    return collate([dataset.sample_at(k, x, t) for (k, t), x in zip(located, states)])
+            previous[n], states[n] = states[n], x
+    return collate([dataset.sample_at(k, x, t, xp) for (k, t), x, xp in zip(located, states, previous)])
 
 
 def _resolved(cfg: dict, steps, seed, fraction: int, precision) -> dict:

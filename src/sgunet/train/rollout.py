@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 @torch.no_grad()
 def advance(simulator: LearnedSimulator | None, topos: list[MeshTopology], mesh_positions: list[np.ndarray], states: list[np.ndarray],
             next_worlds: list[np.ndarray], contact_radius: float | list[float],
-            predict_delta: Callable | None = None) -> list[np.ndarray]:
+            predict_delta: Callable | None = None, previous: list[np.ndarray] | None = None) -> list[np.ndarray]:
     """One learned step of several graphs at once (one batch).
 
     Args:
@@ -28,12 +28,19 @@ def advance(simulator: LearnedSimulator | None, topos: list[MeshTopology], mesh_
         next_worlds [N_g, d]: the data's x^{t+1}, read only at kinematic nodes (prescribed motion).
         contact_radius: one radius for all graphs or one per graph.
         predict_delta: ``f(batch) -> Delta x [sum N_g, d]`` instead of the simulator (tests).
+        previous: positions x^{t-1} per graph, for a simulator with ``history`` (required there;
+            with ``predict_delta`` they are used whenever given).
     Returns:
         x^{t+1} per graph [N_g, d], with kinematic nodes set from ``next_worlds``.
     """
     radii = contact_radius if np.ndim(contact_radius) else [contact_radius] * len(topos)
-    batch = collate([build_sample(tp, mp, x, xn, r)
-                     for tp, mp, x, xn, r in zip(topos, mesh_positions, states, next_worlds, radii)])
+    history = simulator.history if simulator is not None else previous is not None
+    if history and previous is None:
+        raise ValueError("a simulator with model.history needs the previous states x^{t-1}")
+    if not history:
+        previous = [None] * len(topos)
+    batch = collate([build_sample(tp, mp, x, xn, r, xp)
+                     for tp, mp, x, xn, r, xp in zip(topos, mesh_positions, states, next_worlds, radii, previous)])
     if predict_delta is not None:
         delta = predict_delta(batch)
     else:
@@ -67,7 +74,7 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
         active = [g for g, n in enumerate(lengths) if t < n]
         new = advance(simulator, [topos[g] for g in active], [mesh_pos[g] for g in active],
                       [frames[g][-1] for g in active], [worlds[g][t + 1] for g in active], [radii[g] for g in active],
-                      predict_delta)
+                      predict_delta, previous=[frames[g][-2 if t else -1] for g in active])
         for g, x in zip(active, new):
             frames[g].append(x)
     wall = (time.perf_counter() - t0) / max(max(lengths), 1)

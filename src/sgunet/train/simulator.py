@@ -20,12 +20,15 @@ class LearnedSimulator(nn.Module):
     """``model_cfg`` -> model + normalisers. ``precision`` ``bf16`` runs the model under bf16
     autocast; normalisers, targets, loss (and the optimiser state) stay fp32.
     ``model_cfg["node_displacement"] = False`` zeroes the x^t - x^0 node features (the paper has
-    them; without them the model sees deformation only through the edges' x_ij^t vs x_ij^0)."""
+    them; without them the model sees deformation only through the edges' x_ij^t vs x_ij^0).
+    ``model_cfg["history"] = True``: the inputs also hold the last step's motion x^t - x^{t-1}
+    (``history`` tells the data and rollout code to build them)."""
 
     def __init__(self, model_cfg: dict, loss_on_elements: bool = True, precision: str = "fp32"):
         super().__init__()
         self.model = build_model(model_cfg)
-        self.normalizers = GraphNormalizers(feature_sizes(model_cfg["dim"]))
+        self.history = bool(model_cfg.get("history", False))
+        self.normalizers = GraphNormalizers(feature_sizes(model_cfg["dim"], history=self.history))
         self.loss_on_elements = loss_on_elements
         self.precision = check_precision(precision)
         self.hidden_columns = [] if model_cfg.get("node_displacement", True) else \
