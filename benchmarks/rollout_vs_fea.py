@@ -12,12 +12,25 @@ Every path uses the same graph builder (static rest geometry cached per mesh, co
 pair of bodies). Sizes are the generator's ``target_vertices``; the meshes' actual vertex counts
 are reported (about 0.65-0.85 of the target for these plates).
 
+Per path: s/step, speed-up over the FEA, µs per vertex and µs per edge (all edge sets of the
+step's graph: the work of a message-passing model follows its edges, and the edges per vertex of
+these tetrahedral plates grow with refinement).
+
 The FEA solves the first 10 steps of the 100-step actuator path (``path_fraction`` 0.1). Prints JSON.
 
-Usage: python benchmarks/rollout_vs_fea.py [--sizes 1700 4800 17000 31000] [--device cpu|cuda] [--no-compile]"""
+``--cache DIR`` keeps each size's FEA trajectory (and the FEA's wall time, with the machine that
+measured it) in ``DIR/plate_<size>.npz``, generated where missing: a GPU machine without gmsh or
+our solver's dependencies rolls out the trajectories prepared on a CPU machine
+(``scripts/gpu_prepare.sh``); ``--prepare`` only fills the cache.
+
+Usage: python benchmarks/rollout_vs_fea.py [--sizes 1700 4800 17000 31000] [--device cpu|cuda] [--no-compile]
+       [--cache DIR [--prepare]]"""
 import argparse
 import json
+import platform
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -45,13 +58,39 @@ def timed_rollout(sim, traj, topo, radius, steps, device):
     return (time.perf_counter() - t0) / steps
 
 
+def fea_trajectory(n: int, steps: int, cache: Path | None) -> dict:
+    """The 3D plate of ``n`` target vertices solved for ``steps`` steps (from ``cache`` if there)."""
+    path = cache / f"plate_{n}.npz" if cache is not None else None
+    if path is not None and path.exists():
+        with np.load(path) as f:
+            traj = {k: f[k] for k in f.files if k != "attrs"}
+            traj["attrs"] = json.loads(str(f["attrs"]))
+        return traj
+    traj = deforming_plate(0, steps=steps, target_vertices=n, path_fraction=steps / 100)
+    traj["attrs"]["fea_machine"] = f"{platform.node()} ({platform.processor() or platform.machine()}), one thread"
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, **{k: v for k, v in traj.items() if k != "attrs"}, attrs=json.dumps(traj["attrs"]))
+        tmp.replace(path)
+    return traj
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--sizes", type=int, nargs="+", default=[1700, 4800, 17000, 31000])
     p.add_argument("--no-compile", action="store_true", help="leave out the compiled path")
     p.add_argument("--device", default="cpu")
     p.add_argument("--fea-steps", type=int, default=10)
+    p.add_argument("--cache", type=Path, help="folder of solved trajectories (read, and filled where missing)")
+    p.add_argument("--prepare", action="store_true", help="only solve the trajectories into --cache")
     args = p.parse_args()
+    if args.prepare:
+        if args.cache is None:
+            p.error("--prepare needs --cache")
+        for n in args.sizes:
+            fea_trajectory(n, args.fea_steps, args.cache)
+        return
     torch.set_num_threads(1)
     device = resolve_device(args.device)
     out = {"benchmark": "rollout_vs_fea", "threads": 1, "device": str(device), "rows": []}
@@ -61,10 +100,11 @@ def main():
     paths = [("first_version", "fp32", False), ("fast", "bf16", False)] + ([] if args.no_compile else
                                                                           [("compiled", "bf16", True)])
     for n in args.sizes:
-        traj = deforming_plate(0, steps=args.fea_steps, target_vertices=n, path_fraction=args.fea_steps / 100)
+        traj = fea_trajectory(n, args.fea_steps, args.cache)
         h = mean_edge_length(traj["mesh_pos"][traj["node_type"] != 1], traj["cells"][traj["body"] == 0])
         row = {"target_vertices": n, "vertices": int(len(traj["mesh_pos"])), "cells": int(len(traj["cells"])),
-               "fea_s_per_step": traj["attrs"]["wall_time"] / args.fea_steps, "models": {}}
+               "fea_s_per_step": traj["attrs"]["wall_time"] / (len(traj["world_pos"]) - 1),
+               "fea_machine": traj["attrs"]["fea_machine"], "models": {}}
         x = traj["world_pos"].astype(np.float64)
         for name in MODELS:
             cfg = load_config(name)
@@ -92,17 +132,21 @@ def main():
                 radius = absolute if path == "first_version" else radius_h * h
                 timed_rollout(sim, traj, topo, radius, 1, device)  # warm-up (and any recompilation)
                 steps = 2 if n >= 10000 else 4
-                contact = build_sample(topo, x[0], x[steps], x[steps + 1], radius).edge_sets["contact"].index.shape[1]
+                edge_sets = build_sample(topo, x[0], x[steps], x[steps + 1], radius).edge_sets
+                edges = sum(es.index.shape[1] for es in edge_sets.values())
                 r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device),
-                           "contact_radius": radius, "contact_edges": int(contact)}
+                           "contact_radius": radius, "contact_edges": int(edge_sets["contact"].index.shape[1]),
+                           "edges": int(edges)}
                 r[path]["speedup_vs_fea"] = row["fea_s_per_step"] / r[path]["s_per_step"]
                 r[path]["us_per_vertex"] = 1e6 * r[path]["s_per_step"] / row["vertices"]
+                # tetrahedra per vertex (and so edges per vertex) grow as a thin plate is refined
+                r[path]["us_per_edge"] = 1e6 * r[path]["s_per_step"] / edges
             r["fast_over_first_version"] = r["first_version"]["s_per_step"] / r["fast"]["s_per_step"]
             if "compiled" in r:
                 r["compiled_over_first_version"] = r["first_version"]["s_per_step"] / r["compiled"]["s_per_step"]
             row["models"][name] = r
         out["rows"].append(row)
-        print(json.dumps(row), flush=True)
+        print(json.dumps(row), file=sys.stderr, flush=True)  # progress; stdout is one JSON document
     out["contact_radius_h"] = radius_h
     print(json.dumps(out, indent=2))
 

@@ -4,11 +4,18 @@ not counted per step), measured in the same run, with the achieved GFLOP/s of ea
 (``torch.utils.flop_counter``, counted on the eager model): 2D deformable-plate configs at batch 16,
 3D deforming-plate configs at batch 2. Prints JSON.
 
-Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640] [--no-compile]"""
+``--cache DIR`` keeps the generated training samples in ``DIR/<scenario>`` (generated where
+missing), so a GPU machine without gmsh uses samples prepared on a CPU machine
+(``scripts/gpu_prepare.sh``).
+
+Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640] [--no-compile]
+       [--cache DIR]"""
 import argparse
 import json
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import torch
 from torch.utils.flop_counter import FlopCounterMode
@@ -70,6 +77,7 @@ def main():
     p.add_argument("--device", default="cpu")
     p.add_argument("--vertices-3d", type=int, default=640, help="3D plate size (Table 3 runs: ~640)")
     p.add_argument("--no-compile", action="store_true", help="leave out the compiled path")
+    p.add_argument("--cache", type=Path, help="folder of the generated samples (read, and filled where missing)")
     args = p.parse_args()
     torch.set_num_threads(1)
     device = resolve_device(args.device)
@@ -81,8 +89,9 @@ def main():
              ("deforming_plate", 2, 2, {"target_vertices": args.vertices_3d, "path_fraction": 0.02},
               ("sgunet_deforming_plate", "mgn_deforming_plate"))]
     for scenario, batch_size, steps, options, names in cases:
-        data = tempfile.mkdtemp()
-        generate(scenario, data, {"train": batch_size}, seed=0, steps=steps, options=options, progress=False)
+        data = args.cache / scenario if args.cache is not None else Path(tempfile.mkdtemp()) / scenario
+        if not (data / "meta.json").exists():
+            generate(scenario, data, {"train": batch_size}, seed=0, steps=steps, options=options, progress=False)
         for name in names:
             cfg = load_config(name)
             ds = dataset_for(cfg, data, "train")
@@ -94,7 +103,7 @@ def main():
             if not args.no_compile:
                 row["compiled_bf16"] = measure(cfg, batch, "bf16", args.repeats, device, compiled=True)
                 row["speedup_compiled_over_fp32"] = row["fp32"]["s_per_step"] / row["compiled_bf16"]["s_per_step"]
-            print(json.dumps(row), flush=True)
+            print(json.dumps(row), file=sys.stderr, flush=True)  # progress; stdout is one JSON document
             out["rows"].append(row)
     print(json.dumps(out, indent=2))
 
