@@ -115,7 +115,9 @@ def main(spec_path="experiments/accuracy.yaml"):
                       "best validation RMSE up to step " + ", ".join(f"{n}: {v:.4g}" for n, v in best.items())
                   + (f" ({100 * (1 - best[3000] / best[1000]):.0f}% better at 3,000 than at 1,000)" if 3000 in best else "")
                   + f"; test RMSE {t['rmse_all']['mean']:.4g} ± {t['rmse_all']['std']:.2g} = "
-                    f"{t['rmse_vs_rest']['mean']:.3f}× rest, {t['rmse_vs_follow']['mean']:.3f}× rigid follow; "
+                    f"{t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest, "
+                    f"{t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× rigid follow (ratios of the means, "
+                    f"as in the table; mean of the per-trajectory ratios {t['rmse_vs_rest']['mean']:.3f}× rest); "
                     f"@1 {t['rmse_1']['mean']:.3g}, @10 {t['rmse_10']['mean']:.3g}, @50 {t['rmse_50']['mean']:.3g}."]
     fits = sorted(out.glob("one_step_*.json"))
     if fits:
