@@ -57,8 +57,8 @@ grid:
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0001, model.node_displacement=false]}
   # the last step's motion x^t - x^{t-1} as node inputs (model.history, beyond the paper): on the
-  # validation plates repeating the last step is a one-step predictor with relative error 0.09,
-  # against 0.39-0.49 for the trained models above from one state
+  # validation plates repeating the true last step predicts the next one better than the models
+  # above do from one state (experiments/one_step_error.py: repeat_last_step_relative_error)
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: hist8,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.history=true]}

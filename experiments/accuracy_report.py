@@ -178,8 +178,10 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
                      f"{fmt([t['rmse_all']['mean'] / t['rest_rmse_all']['mean'] for t in t3], 3)}× rest")
     for path in sorted(out.glob("one_step_*.json")):
         fit = json.loads(path.read_text())
+        repeat = fit.get("repeat_last_step_relative_error")
         lines.append(f"- one-step relative error from true states, `{path.stem.removeprefix('one_step_')}`: "
-                     f"{fit['relative_one_step_error']:.2f}")
+                     f"{fit['relative_one_step_error']:.2f}"
+                     + (f" (repeating the true last step: {repeat:.2f})" if repeat is not None else ""))
     return lines
 
 
