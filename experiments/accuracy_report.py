@@ -122,14 +122,17 @@ def main(spec_path="experiments/accuracy.yaml"):
     fits = sorted(out.glob("one_step_*.json"))
     if fits:
         lines += ["", "One-step fit (`python experiments/one_step_error.py RUN`, 10 validation plates, every third "
-                      "step from the true state): relative one-step error |Δx_pred − Δx_true| / |Δx_true|, overall "
-                      "and by distance to the obstacle.", "",
-                  "| run | overall | " + " | ".join(
+                      "step from the true state; `--split train`: 10 training plates): relative one-step error "
+                      "|Δx_pred − Δx_true| / |Δx_true|, overall and by distance to the obstacle, and that of "
+                      "repeating the true last step where measured.", "",
+                  "| run | plates | overall | repeat last step | " + " | ".join(
                       f"{b['band'][0]}–{b['band'][1] or '∞'}" for b in json.loads(fits[0].read_text())["by_distance_to_obstacle"]) + " |",
-                  "|---|---|" + "---|" * len(json.loads(fits[0].read_text())["by_distance_to_obstacle"])]
+                  "|---|---|---|---|" + "---|" * len(json.loads(fits[0].read_text())["by_distance_to_obstacle"])]
         for path in fits:
             fit = json.loads(path.read_text())
-            lines.append(f"| {path.stem.removeprefix('one_step_')} | {fit['relative_one_step_error']:.3f} | "
+            repeat = fit.get("repeat_last_step_relative_error")
+            lines.append(f"| {path.stem.removeprefix('one_step_').removeprefix('train_')} | {fit.get('split', 'valid')} | "
+                         f"{fit['relative_one_step_error']:.3f} | {'' if repeat is None else f'{repeat:.3f}'} | "
                          + " | ".join(f"{b['relative_error']:.2f}" for b in fit["by_distance_to_obstacle"]) + " |")
     lines += [""] + [f"![{p.stem}]({p.name})" for p in pics]
     (out / "report.md").write_text("\n".join(lines) + "\n")
@@ -179,7 +182,8 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
     for path in sorted(out.glob("one_step_*.json")):
         fit = json.loads(path.read_text())
         repeat = fit.get("repeat_last_step_relative_error")
-        lines.append(f"- one-step relative error from true states, `{path.stem.removeprefix('one_step_')}`: "
+        lines.append(f"- one-step relative error from true states ({fit.get('split', 'valid')} plates), "
+                     f"`{path.stem.removeprefix('one_step_').removeprefix('train_')}`: "
                      f"{fit['relative_one_step_error']:.2f}"
                      + (f" (repeating the true last step: {repeat:.2f})" if repeat is not None else ""))
     return lines

@@ -1,11 +1,11 @@
-"""How well does a run fit the one-step map? On every third step of 10 validation plates, from the
-true (clean) state: the relative one-step error |Delta x_pred - Delta x_true| / |Delta x_true|
+"""How well does a run fit the one-step map? On every third step of 10 plates of a split
+(validation by default), from the true (clean) state: the relative one-step error |Delta x_pred - Delta x_true| / |Delta x_true|
 (root of summed squares over normal nodes), overall, per band of distance to the obstacle and per
 band of time; beside it the same error of repeating the true last step (x^t - x^{t-1}, steps t >= 1),
 a predictor that learns nothing. A rollout cannot be better than its steps: error that is a large
 fraction of every step adds up over the trajectory. Prints JSON.
 
-Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d]"""
+Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d] [--split valid|train]"""
 import json
 
 import numpy as np
@@ -42,7 +42,7 @@ def main():
     err, target, dist, step = map(np.concatenate, (err, target, dist, step))
     everything = np.ones(len(err), bool)
     repeat_err, repeat_target = np.concatenate(repeat_err), np.concatenate(repeat_target)
-    out = {"run": args.run, "trajectories": min(10, len(ds.items)), "relative_one_step_error": relative(err, target, everything),
+    out = {"run": args.run, "split": args.split, "trajectories": min(10, len(ds.items)), "relative_one_step_error": relative(err, target, everything),
            "repeat_last_step_relative_error": relative(repeat_err, repeat_target, np.ones(len(repeat_err), bool)),
            "by_distance_to_obstacle": [{"band": [lo, hi if np.isfinite(hi) else None], "nodes": int(((dist >= lo) & (dist < hi)).sum()),
                                         "relative_error": relative(err, target, (dist >= lo) & (dist < hi))} for lo, hi in BANDS],

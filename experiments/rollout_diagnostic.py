@@ -18,14 +18,16 @@ from sgunet.train.rollout import advance, rollout
 
 
 def validation_run():
-    """(args, simulator of RUN's best checkpoint on the CPU, its validation data set) from the command line."""
+    """(args, simulator of RUN's best checkpoint on the CPU, its ``--split`` data set, validation by
+    default) from the command line."""
     p = argparse.ArgumentParser()
     p.add_argument("run")
     p.add_argument("--data", default="data/accuracy2d")
+    p.add_argument("--split", default="valid", help="the plates to use (train: is it under- or overfitting?)")
     args = p.parse_args()
     torch.set_num_threads(1)
     sim, cfg = load_run(Path(args.run), "best", device="cpu")
-    return args, sim, dataset_for(cfg, args.data, "valid")
+    return args, sim, dataset_for(cfg, args.data, args.split)
 
 
 def main():
