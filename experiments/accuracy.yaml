@@ -78,3 +78,9 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e4,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0001, model.node_displacement=false, "model.ratios=[8]"]}
+  # history with noise on x^{t-1} only (data.history_noise_std, about two thirds of the per-step motion):
+  # the model learns not to trust its last step blindly, as a rollout's own last step is wrong
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: hist8hn,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.history=true,
+                 data.history_noise_std=0.001]}

@@ -204,6 +204,12 @@ def test_history_features_are_the_last_step_motion(plate_data):
     np.testing.assert_allclose(s.x_mesh[:, -2:], world[5] - world[4], atol=1e-6)
     np.testing.assert_allclose(s.x_elem[:, -2:], (world[5] - world[4])[cells].mean(axis=1), atol=1e-6)
     assert (ds[0].x_mesh[:, -2:] == 0).all()  # t = 0: no motion before the first step
+    noisy = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True, history_noise_std=0.01)[(5, 7)]
+    normal = ds.topology(0).node_type == 0
+    np.testing.assert_allclose(noisy.x_mesh[:, :-2], s.x_mesh[:, :-2])
+    np.testing.assert_allclose(noisy.target_mesh, s.target_mesh)
+    moved = noisy.x_mesh[:, -2:] - s.x_mesh[:, -2:]
+    assert (moved[~normal] == 0).all() and 0.005 < np.abs(moved[normal]).mean() < 0.02
 
 
 def test_history_simulator_rolls_out_with_its_own_previous_state(plate_data):

@@ -46,12 +46,15 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             ``storage.check_continuity``); refused with a clear error by default.
         history: samples carry the last step's motion x^t - x^{t-1} (models with ``model.history``;
             the stored x^{t-1}, x^0 at t = 0; the training noise on x^t is noise on that motion too).
+        history_noise_std: std of Gaussian noise on the normal nodes of that x^{t-1} only: noise on the
+            last step's motion that leaves the target unchanged (a rollout's own last step is wrong too).
     """
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
                  contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0,
-                 smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16, history: bool = False):
+                 smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16, history: bool = False,
+                 history_noise_std: float = 0.0):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -61,7 +64,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.items = [(str(items[i][0]), int(items[i][1])) for i in keep]
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
         self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
-        self.time_noise, self.history = int(time_noise), bool(history)
+        self.time_noise, self.history, self.history_noise_std = int(time_noise), bool(history), float(history_noise_std)
         self.smooth_noise_std, self.smooth_noise_hops = float(smooth_noise_std), int(smooth_noise_hops)
         self._radius, self._topo, self._smoother = {}, {}, {}
         self._traj: OrderedDict[int, dict] = OrderedDict()
@@ -157,10 +160,22 @@ class TrajectoryDataset(torch.utils.data.Dataset):
                             traj["world_pos"][t + 1].astype(np.float64), self.radius(k),
                             x_prev if self.history else None)
 
+    def noisy_previous(self, k: int, t: int, noise_seed: int) -> np.ndarray | None:
+        """x^{t-1} of trajectory k for the history inputs (None without ``history``), with
+        ``history_noise_std`` noise on the normal nodes."""
+        if not self.history:
+            return None
+        x_prev = self.trajectory(k)["world_pos"][max(t - 1, 0)].astype(np.float64)
+        if self.history_noise_std > 0:
+            rng = np.random.default_rng([noise_seed, 1])  # a stream apart from the noise on x^t
+            normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
+            x_prev = x_prev + rng.normal(0.0, self.history_noise_std, x_prev.shape) * normal[:, None]
+        return x_prev
+
     def __getitem__(self, item: int | tuple[int, int]) -> GraphSample:
         index, noise_seed = item if isinstance(item, tuple) else (item, 0)
         k, t = self.locate(index)
-        return self.sample_at(k, self.noisy_state(k, t, noise_seed), t)
+        return self.sample_at(k, self.noisy_state(k, t, noise_seed), t, self.noisy_previous(k, t, noise_seed))
 
 
 class StepBatchSampler(torch.utils.data.Sampler):
