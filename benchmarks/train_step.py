@@ -6,10 +6,10 @@ not counted per step), measured in the same run, with the achieved GFLOP/s of ea
 
 ``--cache DIR`` keeps the generated training samples in ``DIR/<scenario>`` (generated where
 missing), so a GPU machine without gmsh uses samples prepared on a CPU machine
-(``scripts/gpu_prepare.sh``).
+(``scripts/gpu_prepare.sh``); ``--prepare`` only fills the cache.
 
 Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640] [--no-compile]
-       [--cache DIR]"""
+       [--cache DIR [--prepare]]"""
 import argparse
 import json
 import sys
@@ -78,7 +78,10 @@ def main():
     p.add_argument("--vertices-3d", type=int, default=640, help="3D plate size (Table 3 runs: ~640)")
     p.add_argument("--no-compile", action="store_true", help="leave out the compiled path")
     p.add_argument("--cache", type=Path, help="folder of the generated samples (read, and filled where missing)")
+    p.add_argument("--prepare", action="store_true", help="only generate the samples into --cache")
     args = p.parse_args()
+    if args.prepare and args.cache is None:
+        p.error("--prepare needs --cache")
     torch.set_num_threads(1)
     device = resolve_device(args.device)
     out = {"benchmark": "train_step", "threads": torch.get_num_threads(), "device": str(device), "rows": []}
@@ -92,6 +95,8 @@ def main():
         data = args.cache / scenario if args.cache is not None else Path(tempfile.mkdtemp()) / scenario
         if not (data / "meta.json").exists():
             generate(scenario, data, {"train": batch_size}, seed=0, steps=steps, options=options, progress=False)
+        if args.prepare:
+            continue
         for name in names:
             cfg = load_config(name)
             ds = dataset_for(cfg, data, "train")
@@ -105,7 +110,8 @@ def main():
                 row["speedup_compiled_over_fp32"] = row["fp32"]["s_per_step"] / row["compiled_bf16"]["s_per_step"]
             print(json.dumps(row), file=sys.stderr, flush=True)  # progress; stdout is one JSON document
             out["rows"].append(row)
-    print(json.dumps(out, indent=2))
+    if not args.prepare:
+        print(json.dumps(out, indent=2))
 
 
 if __name__ == "__main__":

@@ -155,18 +155,18 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         ``history``, ``x_prev`` [N, d] is x^{t-1} (default: the stored one)."""
         traj = self.trajectory(k)
         if self.history and x_prev is None:
-            x_prev = traj["world_pos"][max(t - 1, 0)].astype(np.float64)
+            x_prev = self.previous_state(k, t)
         return build_sample(self.topology(k), traj["mesh_pos"].astype(np.float64), x_t,
                             traj["world_pos"][t + 1].astype(np.float64), self.radius(k),
                             x_prev if self.history else None)
 
-    def noisy_previous(self, k: int, t: int, noise_seed: int) -> np.ndarray | None:
-        """x^{t-1} of trajectory k for the history inputs (None without ``history``), with
-        ``history_noise_std`` noise on the normal nodes."""
+    def previous_state(self, k: int, t: int, noise_seed: int | None = None) -> np.ndarray | None:
+        """The stored x^{t-1} of trajectory k (x^0 at t = 0) for the history inputs (None without
+        ``history``); with a ``noise_seed``, ``history_noise_std`` noise on the normal nodes."""
         if not self.history:
             return None
         x_prev = self.trajectory(k)["world_pos"][max(t - 1, 0)].astype(np.float64)
-        if self.history_noise_std > 0:
+        if noise_seed is not None and self.history_noise_std > 0:
             rng = np.random.default_rng([noise_seed, 1])  # a stream apart from the noise on x^t
             normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
             x_prev = x_prev + rng.normal(0.0, self.history_noise_std, x_prev.shape) * normal[:, None]
@@ -175,7 +175,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
     def __getitem__(self, item: int | tuple[int, int]) -> GraphSample:
         index, noise_seed = item if isinstance(item, tuple) else (item, 0)
         k, t = self.locate(index)
-        return self.sample_at(k, self.noisy_state(k, t, noise_seed), t, self.noisy_previous(k, t, noise_seed))
+        return self.sample_at(k, self.noisy_state(k, t, noise_seed), t, self.previous_state(k, t, noise_seed))
 
 
 class StepBatchSampler(torch.utils.data.Sampler):

@@ -100,8 +100,7 @@ def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, i
     located = [dataset.locate(index) for index, _ in items]
     starts = [max(t - unroll, 0) for _, t in located]
     states = [dataset.noisy_state(k, t0, seed) for (k, _), t0, (_, seed) in zip(located, starts, items)]
-    previous = [dataset.trajectory(k)["world_pos"][max(t0 - 1, 0)].astype(np.float64)
-                for (k, _), t0 in zip(located, starts)]
+    previous = [dataset.previous_state(k, t0) for (k, _), t0 in zip(located, starts)]
     for j in range(unroll):
         active = [n for n, ((_, t), t0) in enumerate(zip(located, starts)) if t0 + j < t]
         if not active:
