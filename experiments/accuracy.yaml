@@ -84,3 +84,8 @@ grid:
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.history=true,
                  data.history_noise_std=0.001]}
+  # a moving average of the weights (train.ema_decay, Polyak averaging) on top of r8: validation
+  # swings up to 2.5x between neighbouring checkpoints, and the noise of single steps is what an average removes
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8ema,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", train.ema_decay=0.999]}

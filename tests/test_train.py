@@ -12,7 +12,7 @@ from sgunet.train.dataset import TrajectoryDataset
 from sgunet.graph.batch import collate
 from sgunet.train.checkpoint import CheckpointError, check_compatible, load_checkpoint
 from sgunet.train.evaluate import evaluate_run, load_run
-from sgunet.train.loop import train
+from sgunet.train.loop import WeightAverage, train
 from sgunet.train.rollout import rollout, scored_nodes
 from sgunet.train.metrics import rollout_rmse
 from sgunet.train.simulator import LearnedSimulator
@@ -46,8 +46,9 @@ def test_training_lowers_the_loss(plate_data, tmp_path, name):
     assert log[0].startswith("step,loss")
 
 
-def test_resume_continues_identically(plate_data, tmp_path):
-    c = cfg()
+@pytest.mark.parametrize("extra", [(), ("train.ema_decay=0.9",)], ids=["plain", "weight_average"])
+def test_resume_continues_identically(plate_data, tmp_path, extra):
+    c = cfg(extra=extra)
     train(c, plate_data, tmp_path / "a", steps=20, progress=False)
     full = load_checkpoint(tmp_path / "a" / "last.pt")
     # same run interrupted at step 10: keep only the step-10 checkpoint, then resume
@@ -71,8 +72,42 @@ def test_resume_continues_identically(plate_data, tmp_path):
         loop.save_checkpoint = orig
     train(c, plate_data, tmp_path / "b", steps=20, resume=True, progress=False)
     resumed = load_checkpoint(tmp_path / "b" / "last.pt")
-    for k, v in full["model"].items():
-        assert torch.equal(v, resumed["model"][k]), k
+    for entry in ("model", "live_model") if extra else ("model",):
+        for k, v in full[entry].items():
+            assert torch.equal(v, resumed[entry][k]), (entry, k)
+
+
+def test_weight_average_follows_its_formula_and_restores_the_live_weights():
+    module = torch.nn.Linear(1, 1, bias=False)
+    with torch.no_grad():
+        module.weight.fill_(0.0)
+    average = WeightAverage(module, decay=0.9)
+    expected = 0.0
+    for n, value in enumerate([1.0, 2.0, 4.0], start=1):
+        with torch.no_grad():
+            module.weight.fill_(value)
+        average.update(module)
+        decay = min(0.9, (1 + n) / (10 + n))
+        expected = decay * expected + (1 - decay) * value
+    with average.applied(module):
+        assert module.weight.item() == pytest.approx(expected)
+    assert module.weight.item() == 4.0
+    with pytest.raises(ValueError, match="ema_decay"):
+        WeightAverage(module, decay=1.0)
+
+
+def test_checkpoints_hold_the_averaged_weights(plate_data, tmp_path):
+    train(cfg(extra=["train.ema_decay=0.9"]), plate_data, tmp_path / "run", steps=10, progress=False)
+    state = load_checkpoint(tmp_path / "run" / "last.pt")
+    names = [k for k in state["model"] if not k.startswith("normalizers")]
+    differ = [k for k in names if not torch.equal(state["model"][k], state["live_model"][k])]
+    assert differ and len(state["average"]["shadow"]) == len(names)
+    for k in state["model"]:
+        if k.startswith("normalizers"):  # running statistics are the live ones, not averaged
+            assert torch.equal(state["model"][k], state["live_model"][k])
+    sim, _ = load_run(tmp_path / "run", "last")
+    for k, v in sim.state_dict().items():
+        assert torch.equal(v, state["model"][k])
 
 
 def test_true_delta_gives_zero_rmse(plate_data):

@@ -1,5 +1,6 @@
 """Next-step training with noise, online normalisation, Adam with exponential LR decay, gradient
-clipping, periodic rollout validation, best/last checkpoints, bit-for-bit resume and DDP."""
+clipping, an optional moving average of the weights, periodic rollout validation, best/last
+checkpoints, bit-for-bit resume and DDP."""
 from __future__ import annotations
 
 import csv
@@ -9,6 +10,7 @@ import logging
 import os
 import time
 from collections.abc import Callable
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -125,6 +127,46 @@ def _resolved(cfg: dict, steps, seed, fraction: int, precision) -> dict:
                              "precision": precision or tc.get("precision", "fp32")}}
 
 
+class WeightAverage:
+    """Exponential moving average of a module's parameters (Polyak averaging, as
+    ``tf.train.ExponentialMovingAverage`` with ``num_updates``): the decay after n updates is
+    min(decay, (1 + n) / (10 + n)), so the first, random weights are forgotten within a short run.
+    Buffers (the normalisers' running statistics) are not averaged: they stay the live ones."""
+
+    def __init__(self, module: torch.nn.Module, decay: float):
+        if not 0.0 < decay < 1.0:
+            raise ValueError(f"train.ema_decay must lie in (0, 1), got {decay}")
+        self.decay, self.updates = float(decay), 0
+        self.shadow = [p.detach().clone() for p in module.parameters()]
+
+    @torch.no_grad()
+    def update(self, module: torch.nn.Module) -> None:
+        self.updates += 1
+        decay = min(self.decay, (1 + self.updates) / (10 + self.updates))
+        torch._foreach_lerp_(self.shadow, [p.detach() for p in module.parameters()], 1.0 - decay)
+
+    @contextmanager
+    def applied(self, module: torch.nn.Module):
+        """``module`` carries the averaged parameters inside the block, its own ones again after."""
+        params = list(module.parameters())
+        live = [p.detach().clone() for p in params]
+        with torch.no_grad():
+            torch._foreach_copy_([p.data for p in params], self.shadow)
+        try:
+            yield module
+        finally:
+            with torch.no_grad():
+                torch._foreach_copy_([p.data for p in params], live)
+
+    def state_dict(self) -> dict:
+        return {"decay": self.decay, "updates": self.updates, "shadow": self.shadow}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.decay, self.updates = float(state["decay"]), int(state["updates"])
+        for mine, saved in zip(self.shadow, state["shadow"]):
+            mine.copy_(saved)
+
+
 class _Optimisation:
     """Simulator, optimiser, LR schedule and optional regulariser of one run, with the best
     validation score and history: one optimiser step, checkpoints and their restoring."""
@@ -143,7 +185,13 @@ class _Optimisation:
         self.optimizer = torch.optim.Adam(self.simulator.parameters(), lr=tc["lr"])
         self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, _lr_lambda(tc, tc["steps"]))
         self.grad_clip = tc.get("grad_clip", 1.0)
+        decay = float(tc.get("ema_decay", 0.0))
+        self.average = WeightAverage(self.simulator, decay) if decay > 0 else None
         self.start, self.best, self.history = 0, float("inf"), []
+
+    def inference(self):
+        """The simulator with the weights to validate and ship: the averaged ones when there are."""
+        return nullcontext(self.simulator) if self.average is None else self.average.applied(self.simulator)
 
     def step(self, model, batch: GraphBatch) -> float:
         """One Adam step on ``batch`` (``model``: the simulator or its DDP wrapper); the data loss."""
@@ -155,12 +203,20 @@ class _Optimisation:
         torch.nn.utils.clip_grad_norm_(self.simulator.parameters(), self.grad_clip)
         self.optimizer.step()
         self.scheduler.step()
+        if self.average is not None:
+            self.average.update(self.simulator)
         return loss.item()
 
     def checkpoint(self, path: Path, step: int) -> None:
-        state = {"config": self.cfg, "model": self.simulator.state_dict(), "optimizer": self.optimizer.state_dict(),
+        """``model``: the weights to evaluate (averaged when ``train.ema_decay``); with an average,
+        the optimised weights and the average's state as well, for resuming."""
+        with self.inference() as simulator:
+            weights = {k: v.clone() for k, v in simulator.state_dict().items()}
+        state = {"config": self.cfg, "model": weights, "optimizer": self.optimizer.state_dict(),
                  "scheduler": self.scheduler.state_dict(), "step": step, "best_valid": self.best,
                  "history": json.dumps(self.history)}
+        if self.average is not None:
+            state["live_model"], state["average"] = self.simulator.state_dict(), self.average.state_dict()
         if self.regularizer is not None:
             state["regularizer"] = self.regularizer.state_dict()
         save_checkpoint(path, state)
@@ -172,7 +228,12 @@ class _Optimisation:
             raise ValueError(f"{path}: was trained with model config {state['config']['model']}, "
                              f"not {self.cfg['model']}")
         check_compatible(self.simulator, state["model"], str(path))
-        self.simulator.load_state_dict(state["model"])
+        if (self.average is None) != ("average" not in state):
+            raise ValueError(f"{path}: was trained {'without' if self.average is not None else 'with'} "
+                             f"train.ema_decay; resume it with the config it was trained with")
+        self.simulator.load_state_dict(state.get("live_model", state["model"]))
+        if self.average is not None:
+            self.average.load_state_dict(state["average"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.scheduler.load_state_dict(state["scheduler"])
         if self.regularizer is not None and "regularizer" in state:
@@ -269,7 +330,8 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
         if step % tc.get("log_every", 50) == 0 or step == steps:
             runlog.interval(step, run.scheduler.get_last_lr()[0], bar)
         if step % tc.get("valid_every", 1000) == 0 or step == steps:
-            rmse = validate(run.simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
+            with run.inference() as simulator:
+                rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
             run.history.append({"step": step, "valid_rmse": rmse, "wall_s": time.perf_counter() - t_start})
             runlog.validation(step, rmse)
             if rmse < run.best:
