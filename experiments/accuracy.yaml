@@ -89,3 +89,9 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8ema,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", train.ema_decay=0.999]}
+  # edge inputs with each edge's change x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0| (model.edge_strain):
+  # the model underfits its training steps (normalised loss 0.5 on clean training inputs), and the
+  # local deformation is only a small difference of the two large position columns it sees otherwise
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8strain,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.edge_strain=true]}

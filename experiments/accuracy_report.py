@@ -62,12 +62,16 @@ def main(spec_path="experiments/accuracy.yaml"):
              f"Regenerate: `{spec['command']}` then `python experiments/accuracy_report.py`.", "",
              f"Trivial predictors on the same trajectories — validation: rest {base['valid']['rest_rmse_all']:.4g}, "
              f"rigid follow {base['valid']['follow_rmse_all']:.4g}; test: rest {base['test']['rest_rmse_all']:.4g}, "
-             f"rigid follow {base['test']['follow_rmse_all']:.4g}.", "",
+             f"rigid follow {base['test']['follow_rmse_all']:.4g}. Over the first 1 / 10 / 50 test steps rest scores "
+             f"{base['test']['rest_rmse_1']:.3g} / {base['test']['rest_rmse_10']:.3g} / {base['test']['rest_rmse_50']:.3g}: "
+             "the plates do not move in the first step (the obstacle has not reached them), so rmse_50 / rmse_1 "
+             "grows without bound as a model's first step gets exact; the columns @10 / rest and @50 / rest "
+             "(the model's RMSE over the first h steps over rest's) say whether the error outgrows the motion.", "",
              "Recipes are ranked by **validation**; the test columns are reported, not used for choosing.", "",
              "| recipe | seeds | best valid RMSE | valid / rest | test RMSE (best-valid ckpt) | test / rest | "
-             "test / follow | RMSE@1 | @10 | @50 | @50 / @1 | best@1000 → best@2000 | max loss / running median | wall s | "
+             "test / follow | RMSE@1 | @10 | @50 | @50 / @1 | @10 / rest | @50 / rest | best@1000 → best@2000 | max loss / running median | wall s | "
              "p (test vs old) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     first = None
     curves_step, curves_wall, curves_err = {}, {}, {}
     for tag in tags:
@@ -85,6 +89,7 @@ def main(spec_path="experiments/accuracy.yaml"):
             f"| {tag} | {len(rs)} | {fmt(b_end)} | {np.mean(b_end) / base['valid']['rest_rmse_all']:.3f} | {fmt(test)} | "
             f"{np.mean(test) / base['test']['rest_rmse_all']:.3f} | {np.mean(test) / base['test']['follow_rmse_all']:.3f} | "
             f"{fmt(r1, 3)} | {fmt(r10, 3)} | {fmt(r50, 3)} | {np.mean(np.array(r50) / np.array(r1)):.1f} | "
+            f"{np.mean(r10) / base['test']['rest_rmse_10']:.3f} | {np.mean(r50) / base['test']['rest_rmse_50']:.3f} | "
             f"{np.mean(b1000):.4g} → {np.mean(b_end):.4g} ({100 * (1 - np.mean(b_end) / np.mean(b1000)):.0f}% better) | "
             f"{max(loss_spike(Path(spec['runs_dir']) / r['id']) for r in rs):.1f} | "
             f"{np.mean([r['wall_time_s'] for r in rs]):.0f} | {p:.3g} |")

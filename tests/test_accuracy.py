@@ -77,6 +77,7 @@ def test_trivial_predictors_by_hand():
     expected = np.sqrt(np.mean([3 * (0.01 * t) ** 2 / 8 for t in (1, 2)]))
     scores = baseline_rmse(traj, mask, 3)
     assert scores["rest_rmse_all"] == pytest.approx(expected, rel=1e-5)
+    assert scores["rest_rmse_1"] == pytest.approx(np.sqrt(3 * 0.01 ** 2 / 8), rel=1e-5)
     assert scores["follow_rmse_all"] == pytest.approx(0.0, abs=1e-7)
 
 
@@ -193,6 +194,24 @@ def test_node_displacement_features_can_be_left_out(plate_data):
     inputs = sim._inputs(batch)
     assert (inputs["x_mesh"][:, 4:6] == 0).all() and (inputs["x_elem"][:, 2:4] == 0).all()
     assert (sim.normalizers.inputs(batch)["x_mesh"][:, 4:6] != 0).any()
+
+
+def test_edge_strain_inputs_are_the_change_of_each_edge(plate_data):
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
+    k, t = 1, 6
+    traj, topo = ds.trajectory(k), ds.topology(k)
+    batch = collate([ds.sample_at(k, traj["world_pos"][t].astype(np.float64), t)])
+    sim = LearnedSimulator(small_cfg(edge_strain=True))
+    loss = sim(batch, accumulate=True)
+    assert torch.isfinite(loss)
+    mm = topo.mm
+    x, x0 = traj["world_pos"][t].astype(np.float64), traj["mesh_pos"].astype(np.float64)
+    rel_t, rel_0 = x[mm[0]] - x[mm[1]], x0[mm[0]] - x0[mm[1]]
+    expected = np.concatenate([rel_t - rel_0, (np.linalg.norm(rel_t, axis=1) - np.linalg.norm(rel_0, axis=1))[:, None]], 1)
+    raw = sim.normalizers.edges["mm"].inverse(sim._inputs(batch)["edge_attr"]["mm"])
+    assert raw.shape[1] == 3 * 2 + 3
+    np.testing.assert_allclose(raw[:, 6:].numpy(), expected, atol=2e-6)
+    assert np.abs(expected).max() > 1e-3  # the plate is deformed at this step
 
 
 def test_history_features_are_the_last_step_motion(plate_data):

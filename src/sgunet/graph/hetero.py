@@ -143,6 +143,13 @@ def edge_features(edges: np.ndarray, src_t: np.ndarray, tgt_t: np.ndarray, src_0
     return np.concatenate([rest, _relative(edges, src_t, tgt_t)], axis=1)
 
 
+def edge_strain(features: "np.ndarray | torch.Tensor", dim: int) -> "np.ndarray | torch.Tensor":
+    """x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0| [E, d+1] from edge features laid out as by
+    :func:`edge_features` (NumPy or torch): how much each edge has stretched and turned, the local
+    deformation that the two positions alone show only as a small difference of large numbers."""
+    return features[:, dim + 1:] - features[:, :dim + 1]
+
+
 def build_sample(topo: MeshTopology, mesh_pos: np.ndarray, x_t: np.ndarray, x_next: np.ndarray,
                  contact_radius: float, x_prev: np.ndarray | None = None) -> GraphSample:
     """Graph arrays of one time step: features, edge sets, pooled levels, targets and loss masks.

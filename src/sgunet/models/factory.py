@@ -14,7 +14,8 @@ MODEL_KEYS = {"sgunet": {"type", "dim", "latent", "hidden_layers", "encoder_step
 
 def build_model(cfg: dict) -> SguNet | MeshGraphNet:
     """cfg: {type: sgunet|mgn, dim, latent, hidden_layers, encoder_steps, gunet_steps + ratios | processor_steps},
-    optional ``history`` (inputs include the last step's motion, see ``sgunet.graph.hetero``)."""
+    optional ``history`` (inputs include the last step's motion, see ``sgunet.graph.hetero``) and
+    ``edge_strain`` (edge inputs include x_ij^t - x_ij^0, see ``sgunet.graph.hetero.edge_strain``)."""
     kind = cfg.get("type")
     if kind not in MODEL_KEYS:
         raise ValueError(f"model.type must be 'sgunet' or 'mgn', got {kind!r}")
@@ -22,7 +23,8 @@ def build_model(cfg: dict) -> SguNet | MeshGraphNet:
     if missing:
         raise ValueError(f"model config lacks {sorted(missing)} for type '{kind}'")
     common = dict(dim=cfg["dim"], latent=cfg["latent"], encoder_steps=cfg["encoder_steps"],
-                  hidden_layers=cfg["hidden_layers"], history=bool(cfg.get("history", False)))
+                  hidden_layers=cfg["hidden_layers"], history=bool(cfg.get("history", False)),
+                  edge_strain=bool(cfg.get("edge_strain", False)))
     if kind == "sgunet":
         ratios = [int(r) for r in cfg["ratios"]]
         if any(r < 1 for r in ratios):

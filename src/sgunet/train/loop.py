@@ -9,8 +9,8 @@ import math
 import logging
 import os
 import time
-from collections.abc import Callable
-from contextlib import contextmanager, nullcontext
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -141,12 +141,13 @@ class WeightAverage:
 
     @torch.no_grad()
     def update(self, module: torch.nn.Module) -> None:
+        """Move the average towards ``module``'s parameters after one optimiser step."""
         self.updates += 1
         decay = min(self.decay, (1 + self.updates) / (10 + self.updates))
         torch._foreach_lerp_(self.shadow, [p.detach() for p in module.parameters()], 1.0 - decay)
 
     @contextmanager
-    def applied(self, module: torch.nn.Module):
+    def applied(self, module: torch.nn.Module) -> Iterator[torch.nn.Module]:
         """``module`` carries the averaged parameters inside the block, its own ones again after."""
         params = list(module.parameters())
         live = [p.detach().clone() for p in params]
@@ -159,9 +160,11 @@ class WeightAverage:
                 torch._foreach_copy_([p.data for p in params], live)
 
     def state_dict(self) -> dict:
+        """Decay, number of updates and the averaged parameters (for checkpoints)."""
         return {"decay": self.decay, "updates": self.updates, "shadow": self.shadow}
 
     def load_state_dict(self, state: dict) -> None:
+        """Continue from a :meth:`state_dict`."""
         self.decay, self.updates = float(state["decay"]), int(state["updates"])
         for mine, saved in zip(self.shadow, state["shadow"]):
             mine.copy_(saved)
@@ -189,7 +192,7 @@ class _Optimisation:
         self.average = WeightAverage(self.simulator, decay) if decay > 0 else None
         self.start, self.best, self.history = 0, float("inf"), []
 
-    def inference(self):
+    def inference(self) -> AbstractContextManager[LearnedSimulator]:
         """The simulator with the weights to validate and ship: the averaged ones when there are."""
         return nullcontext(self.simulator) if self.average is None else self.average.applied(self.simulator)
 

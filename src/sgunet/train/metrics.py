@@ -45,10 +45,11 @@ def trivial_predictions(traj: dict) -> dict[str, np.ndarray]:
 
 
 def baseline_rmse(traj: dict, mask: np.ndarray, num_frames: int) -> dict:
-    """``rest_rmse_all`` and ``follow_rmse_all`` over the first ``num_frames`` frames."""
+    """``rest_rmse_all``, ``follow_rmse_all`` and the same at each horizon (``rest_rmse_50``, ...)
+    over the first ``num_frames`` frames: the growth a model's error is judged against."""
     truth = np.asarray(traj["world_pos"][:num_frames], np.float64)
-    return {f"{name}_rmse_all": rollout_rmse(pred[:num_frames], truth, mask)["rmse_all"]
-            for name, pred in trivial_predictions(traj).items()}
+    return {f"{name}_{key}": value for name, pred in trivial_predictions(traj).items()
+            for key, value in rollout_rmse(pred[:num_frames], truth, mask).items()}
 
 
 def mean_std(values: Iterable[float]) -> dict:

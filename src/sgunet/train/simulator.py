@@ -8,7 +8,7 @@ from torch import nn
 
 from .normalization import GraphNormalizers
 from ..graph.batch import GraphBatch
-from ..graph.hetero import displacement_columns
+from ..graph.hetero import displacement_columns, edge_strain
 from ..models import build_model
 from ..models.heterogeneous import feature_sizes
 from .device import autocast, check_precision
@@ -22,13 +22,17 @@ class LearnedSimulator(nn.Module):
     ``model_cfg["node_displacement"] = False`` zeroes the x^t - x^0 node features (the paper has
     them; without them the model sees deformation only through the edges' x_ij^t vs x_ij^0).
     ``model_cfg["history"] = True``: the inputs also hold the last step's motion x^t - x^{t-1}
-    (``history`` tells the data and rollout code to build them)."""
+    (``history`` tells the data and rollout code to build them). ``model_cfg["edge_strain"] = True``:
+    the edge inputs also hold x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0|, derived here from the edge
+    features (beyond the paper)."""
 
     def __init__(self, model_cfg: dict, loss_on_elements: bool = True, precision: str = "fp32"):
         super().__init__()
         self.model = build_model(model_cfg)
         self.history = bool(model_cfg.get("history", False))
-        self.normalizers = GraphNormalizers(feature_sizes(model_cfg["dim"], history=self.history))
+        self.dim, self.edge_strain = int(model_cfg["dim"]), bool(model_cfg.get("edge_strain", False))
+        self.normalizers = GraphNormalizers(feature_sizes(self.dim, history=self.history,
+                                                          edge_strain=self.edge_strain))
         self.loss_on_elements = loss_on_elements
         self.precision = check_precision(precision)
         self.hidden_columns = [] if model_cfg.get("node_displacement", True) else \
@@ -50,7 +54,11 @@ class LearnedSimulator(nn.Module):
         return next(self.parameters()).device
 
     def _inputs(self, batch, accumulate: bool = False) -> dict:
-        inputs = self.normalizers.inputs(batch, accumulate)
+        edge_attr = None
+        if self.edge_strain:
+            edge_attr = {k: torch.cat([es.features, edge_strain(es.features, self.dim)], dim=1)
+                         for k, es in batch.edge_sets.items()}
+        inputs = self.normalizers.inputs(batch, accumulate, edge_attr)
         for key, columns in self.hidden_columns:
             inputs[key] = inputs[key].clone()
             inputs[key][:, columns] = 0.0
