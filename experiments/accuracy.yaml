@@ -95,3 +95,11 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8strain,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.0003, model.node_displacement=false, "model.ratios=[8]", model.edge_strain=true]}
+  # more input noise (0.001 instead of 0.0003) on top of r8 (less, 0.0001, was worse: r8n1e4), and
+  # with the edge-strain inputs, which fit the training steps better but roll out worse at 0.0003
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]"]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8strainn1e3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", model.edge_strain=true]}
