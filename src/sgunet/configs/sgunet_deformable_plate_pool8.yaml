@@ -1,13 +1,14 @@
 # SguNet for 2D plates with one pooling stage of ratio 8 instead of Table 1's 2: the same weights
 # (a pooling ratio has none), a mesh receptive field of 27 instead of 9 (sgunet info). The most
 # accurate 2D model measured: results/accuracy/report.md, row r8 against row lr1e3nodisp (the
-# Table 1 row with the same recipe), 3 seeds each, chosen on validation. Table 1 reproductions use
+# Table 1 row with the same recipe), then row r8n1e3 (more input noise) against r8, 3 seeds each,
+# chosen on validation. Table 1 reproductions use
 # sgunet_deformable_plate.
 name: sgunet_deformable_plate_pool8
 data:
   scenario: deformable_plate
   contact_radius: 0.12
-  noise_std: 0.0003
+  noise_std: 0.001  # results/accuracy/report.md, row r8n1e3 against r8 (0.0003): chosen on validation, 3 seeds
 model:
   type: sgunet
   encoder_steps: 2
