@@ -33,6 +33,22 @@ def long_runs(out: Path) -> list[Path]:
     return sorted(out.glob("default_*.json")) + sorted(out.glob("pool8_*.json"))
 
 
+# the recipe choices made on these runs: (chosen row, row it replaced, what changed)
+CHOICES = [("r8", "lr1e3nodisp", "pooling ratio 8 vs Table 1's 2, same recipe"),
+           ("r8n1e3", "r8", "input noise 0.001 vs 0.0003, pooling ratio 8")]
+
+
+def score(run: dict, split: str) -> float:
+    """A grid run's RMSE on ``split``: the best validation RMSE during training, or the test RMSE."""
+    return run["best_valid_rmse"] if split == "valid" else run["scores"]["test"]["rmse_all"]["mean"]
+
+
+def best_checkpoint_minutes(rec: dict) -> float:
+    """Wall-clock minutes of training (validation included) when the best validation checkpoint was written."""
+    best = min(rec["history"], key=lambda h: h["valid_rmse"])
+    return best["wall_s"] / 60
+
+
 def loss_spike(run_dir: Path) -> float:
     """Largest logged training loss (mean over each log interval) over the running median of the
     ten intervals before it."""
@@ -115,8 +131,10 @@ def main(spec_path="experiments/accuracy.yaml"):
         best = {n: min(v for k, v in hist.items() if k <= n) for n in (1000, 2000, 3000, 4000) if n <= max(hist)}
         t = rec["test"]
         precision = rec["config"]["train"].get("precision", "fp32")
-        lines += ["", f"**{path.stem}** (`sgunet train {rec['config']['name']}` with the config's recipe, "
-                      f"{rec['steps']} steps, {precision}, seed {rec['seed']}, {rec['wall_time_s'] / 60:.0f} min on one shared core): "
+        lines += ["", f"**{path.stem}** (`sgunet train {rec['config']['name']}` with the config's recipe of then, "
+                      f"input noise {rec['config']['data']['noise_std']:g}, {rec['steps']} steps, {precision}, seed {rec['seed']}, "
+                      f"{rec['wall_time_s'] / 60:.0f} min on one shared core, best validation checkpoint at "
+                      f"{best_checkpoint_minutes(rec):.1f} min): "
                       "best validation RMSE up to step " + ", ".join(f"{n}: {v:.4g}" for n, v in best.items())
                   + (f" ({100 * (1 - best[3000] / best[1000]):.0f}% better at 3,000 than at 1,000)" if 3000 in best else "")
                   + f"; test RMSE {t['rmse_all']['mean']:.4g} ± {t['rmse_all']['std']:.2g} = "
@@ -152,8 +170,10 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
     by_tag = {}
     for r in runs:
         by_tag.setdefault(r["tag"], []).append(r)
+    base = baselines(spec, "test", 0)
     lines = [f"2D plate, SguNet, {spec['steps']} steps at batch 8, test split (20 plates), mean ± std over seeds; "
-             "× rest / × rigid follow: the model's mean RMSE over that predictor's on the same trajectories:"]
+             "× rest / × rigid follow: the model's mean RMSE over that predictor's on the same trajectories; "
+             "@10 / rest: the same over the first 10 steps (rest scores 0 at step 1, see the report):"]
     for tag in [g["tag"] for g in spec["grid"]]:
         rs = by_tag.get(tag, [])
         if len(rs) < 3:
@@ -163,16 +183,21 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         valid = [r["best_valid_rmse"] for r in rs]
         growth = [r["scores"]["test"]["rmse_50"]["mean"] / r["scores"]["test"]["rmse_1"]["mean"] for r in rs]
         lines.append(f"- `{tag}` ({len(rs)} seeds): best validation {fmt(valid)}; test {fmt(test)} = "
-                     f"{np.mean(ratio):.3f}× rest; rmse_50 / rmse_1 {np.mean(growth):.0f}")
-    if len(by_tag.get("r8", [])) >= 3 and len(by_tag.get("lr1e3nodisp", [])) >= 3:
-        a = [r["scores"]["test"]["rmse_all"]["mean"] for r in by_tag["r8"]]
-        b = [r["scores"]["test"]["rmse_all"]["mean"] for r in by_tag["lr1e3nodisp"]]
-        lines.append(f"- pooling ratio 8 vs Table 1's 2, same recipe: Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.3f}")
+                     f"{np.mean(ratio):.3f}× rest; rmse_50 / rmse_1 {np.mean(growth):.0f}; "
+                     f"@10 / rest {np.mean([r['scores']['test']['rmse_10']['mean'] for r in rs]) / base['rest_rmse_10']:.2f}")
+    for new, old, what in CHOICES:
+        if len(by_tag.get(new, [])) >= 3 and len(by_tag.get(old, [])) >= 3:
+            p = {split: stats.ttest_ind([score(r, split) for r in by_tag[new]], [score(r, split) for r in by_tag[old]],
+                                        equal_var=False).pvalue for split in ("valid", "test")}
+            lines.append(f"- {what} (`{new}` vs `{old}`): Welch p = {p['valid']:.3g} on validation (the choice), "
+                         f"{p['test']:.3g} on test")
     for path in long_runs(out):
         rec = json.loads(path.read_text())
         t = rec["test"]
-        lines.append(f"- `{path.stem}` (`{rec['config']['name']}`, {rec['steps']} steps, "
-                     f"{rec['config']['train'].get('precision', 'fp32')}, {rec['wall_time_s'] / 60:.0f} min on one shared core, 1 seed): "
+        lines.append(f"- `{path.stem}` (`{rec['config']['name']}`, input noise {rec['config']['data']['noise_std']:g}, "
+                     f"{rec['steps']} steps, {rec['config']['train'].get('precision', 'fp32')}, "
+                     f"{rec['wall_time_s'] / 60:.0f} min on one shared core, best validation checkpoint at "
+                     f"{best_checkpoint_minutes(rec):.0f} min, 1 seed): "
                      f"test {t['rmse_all']['mean']:.4g} = {t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest, "
                      f"{t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× rigid follow; "
                      f"rmse_50 / rmse_1 {t['rmse_50']['mean'] / t['rmse_1']['mean']:.0f}")
