@@ -30,7 +30,7 @@ def fmt(values, digits=4):
 
 def long_runs(out: Path) -> list[Path]:
     """The single long runs recorded with ``--long`` (one JSON each)."""
-    return sorted(out.glob("default_*.json")) + sorted(out.glob("pool8_*.json"))
+    return sorted(out.glob("default_*.json")) + sorted(out.glob("pool8*.json"))
 
 
 # the recipe choices made on these runs: (chosen row, row it replaced, what changed)
