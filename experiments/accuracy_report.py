@@ -92,7 +92,7 @@ def main(spec_path="experiments/accuracy.yaml"):
     curves_step, curves_wall, curves_err = {}, {}, {}
     for tag in tags:
         rs = [r for r in runs if r["tag"] == tag]
-        test = [r["scores"]["test"]["rmse_all"]["mean"] for r in rs]
+        test = [score(r, "test") for r in rs]
         first = first if first is not None else test
         p = stats.ttest_ind(test, first, equal_var=False).pvalue if len(rs) > 1 and test is not first else float("nan")
         h = [{e["step"]: e["valid_rmse"] for e in r["history"]} for r in rs]
@@ -178,9 +178,8 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         rs = by_tag.get(tag, [])
         if len(rs) < 3:
             continue
-        test = [r["scores"]["test"]["rmse_all"]["mean"] for r in rs]
-        ratio = [r["scores"]["test"]["rmse_all"]["mean"] / r["scores"]["test"]["rest_rmse_all"]["mean"] for r in rs]
-        valid = [r["best_valid_rmse"] for r in rs]
+        test, valid = [score(r, "test") for r in rs], [score(r, "valid") for r in rs]
+        ratio = [score(r, "test") / r["scores"]["test"]["rest_rmse_all"]["mean"] for r in rs]
         growth = [r["scores"]["test"]["rmse_50"]["mean"] / r["scores"]["test"]["rmse_1"]["mean"] for r in rs]
         lines.append(f"- `{tag}` ({len(rs)} seeds): best validation {fmt(valid)}; test {fmt(test)} = "
                      f"{np.mean(ratio):.3f}× rest; rmse_50 / rmse_1 {np.mean(growth):.0f}; "

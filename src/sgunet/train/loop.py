@@ -159,6 +159,12 @@ class WeightAverage:
             with torch.no_grad():
                 torch._foreach_copy_([p.data for p in params], live)
 
+    def averaged_state_dict(self, module: torch.nn.Module) -> dict:
+        """``module``'s state dict with the averaged parameters in place of its own (buffers live)."""
+        state = module.state_dict()
+        state.update(zip((name for name, _ in module.named_parameters()), self.shadow))
+        return state
+
     def state_dict(self) -> dict:
         """Decay, number of updates and the averaged parameters (for checkpoints)."""
         return {"decay": self.decay, "updates": self.updates, "shadow": self.shadow}
@@ -213,8 +219,8 @@ class _Optimisation:
     def checkpoint(self, path: Path, step: int) -> None:
         """``model``: the weights to evaluate (averaged when ``train.ema_decay``); with an average,
         the optimised weights and the average's state as well, for resuming."""
-        with self.inference() as simulator:
-            weights = {k: v.clone() for k, v in simulator.state_dict().items()}
+        weights = self.simulator.state_dict() if self.average is None else \
+            self.average.averaged_state_dict(self.simulator)
         state = {"config": self.cfg, "model": weights, "optimizer": self.optimizer.state_dict(),
                  "scheduler": self.scheduler.state_dict(), "step": step, "best_valid": self.best,
                  "history": json.dumps(self.history)}

@@ -30,9 +30,9 @@ class LearnedSimulator(nn.Module):
         super().__init__()
         self.model = build_model(model_cfg)
         self.history = bool(model_cfg.get("history", False))
-        self.dim, self.edge_strain = int(model_cfg["dim"]), bool(model_cfg.get("edge_strain", False))
+        self.dim, self.strain_inputs = int(model_cfg["dim"]), bool(model_cfg.get("edge_strain", False))
         self.normalizers = GraphNormalizers(feature_sizes(self.dim, history=self.history,
-                                                          edge_strain=self.edge_strain))
+                                                          edge_strain=self.strain_inputs))
         self.loss_on_elements = loss_on_elements
         self.precision = check_precision(precision)
         self.hidden_columns = [] if model_cfg.get("node_displacement", True) else \
@@ -55,7 +55,7 @@ class LearnedSimulator(nn.Module):
 
     def _inputs(self, batch, accumulate: bool = False) -> dict:
         edge_attr = None
-        if self.edge_strain:
+        if self.strain_inputs:
             edge_attr = {k: torch.cat([es.features, edge_strain(es.features, self.dim)], dim=1)
                          for k, es in batch.edge_sets.items()}
         inputs = self.normalizers.inputs(batch, accumulate, edge_attr)
