@@ -2,7 +2,8 @@
 ~1.4k, 4k, 12k and 20k vertices, for SguNet and MGN (untrained weights: speed only), the first
 version's path and the fast path measured in the same run:
 
-- ``first_version``: fp32, contact radius an absolute length (the config's 0.05);
+- ``first_version``: fp32, the first version's Graph-Net block (``first_version.py``), contact
+  radius an absolute length (the config's 0.05);
 - ``fast``: bf16 autocast, contact radius in mean edge lengths (``contact_radius_h``, chosen so
   that the 1.4k mesh gets the same radius), so contact edges grow linearly with the mesh;
 - ``compiled``: ``fast`` plus ``torch.compile`` (``sgunet evaluate --compile``; compiled once per
@@ -14,7 +15,10 @@ are reported (about 0.65-0.85 of the target for these plates).
 
 Per path: s/step, speed-up over the FEA, µs per vertex and µs per edge (all edge sets of the
 step's graph: the work of a message-passing model follows its edges, and the edges per vertex of
-these tetrahedral plates grow with refinement).
+these tetrahedral plates grow with refinement). Per model and size: the GFLOP of one step
+(``torch.utils.flop_counter``) and the bound it sets: a step cannot take less than its FLOPs at
+the machine's bf16 matrix-product rate (measured in the same run, ``peak.py``), so
+``bound_speedup_vs_fea`` is the most any implementation of this model could reach on this device.
 
 The FEA solves the first 10 steps of the 100-step actuator path (``path_fraction`` 0.1). Prints JSON.
 
@@ -34,6 +38,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from first_version import first_version_blocks
+from peak import machine_peaks
 
 from sgunet.config import load_config
 from sgunet.fem.scenarios import deforming_plate
@@ -48,7 +56,10 @@ from sgunet.train.simulator import LearnedSimulator
 MODELS = ("sgunet_deforming_plate", "mgn_deforming_plate")
 
 
-def timed_rollout(sim, traj, topo, radius, steps, device):
+def timed_rollout(sim, traj, topo, radius, steps, device, first_version=False):
+    if first_version:
+        with first_version_blocks():
+            return timed_rollout(sim, traj, topo, radius, steps, device)
     if device.type == "cuda":
         torch.cuda.synchronize()
     t0 = time.perf_counter()
@@ -96,6 +107,8 @@ def main():
     out = {"benchmark": "rollout_vs_fea", "threads": 1, "device": str(device), "rows": []}
     if device.type == "cuda":
         out["card"] = torch.cuda.get_device_name(device)
+    out["machine"] = machine_peaks(64, device)  # the configs' latent size
+    peak = out["machine"]["bf16_edge_layer_gflop_per_s"]
     radius_h, sims = None, {}
     paths = [("first_version", "fp32", False), ("fast", "bf16", False)] + ([] if args.no_compile else
                                                                           [("compiled", "bf16", True)])
@@ -117,7 +130,11 @@ def main():
                 sim = LearnedSimulator(cfg["model"])
                 sim(collate([build_sample(topo, x[0], x[1], x[2], absolute)]), accumulate=True)  # sane normalisers
                 sims[name] = {"eager": sim.to(device).eval()}
-            r = {}
+            with torch.no_grad(), FlopCounterMode(display=False) as counter:
+                sims[name]["eager"].predict_delta(collate([build_sample(topo, x[0], x[2], x[3], radius_h * h)]).to(device))
+            r = {"gflop_per_step": counter.get_total_flops() / 1e9}
+            r["bound_s_per_step"] = r["gflop_per_step"] / peak
+            r["bound_speedup_vs_fea"] = row["fea_s_per_step"] / r["bound_s_per_step"]
             for path, precision, compiled in paths:
                 if compiled and "compiled" not in sims[name]:
                     twin = LearnedSimulator(cfg["model"])
@@ -130,17 +147,19 @@ def main():
                 sim = sims[name]["compiled" if compiled else "eager"]
                 sim.precision = precision
                 radius = absolute if path == "first_version" else radius_h * h
-                timed_rollout(sim, traj, topo, radius, 1, device)  # warm-up (and any recompilation)
+                old = path == "first_version"
+                timed_rollout(sim, traj, topo, radius, 1, device, old)  # warm-up (and any recompilation)
                 steps = 2 if n >= 10000 else 4
                 edge_sets = build_sample(topo, x[0], x[steps], x[steps + 1], radius).edge_sets
                 edges = sum(es.index.shape[1] for es in edge_sets.values())
-                r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device),
+                r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device, old),
                            "contact_radius": radius, "contact_edges": int(edge_sets["contact"].index.shape[1]),
                            "edges": int(edges)}
                 r[path]["speedup_vs_fea"] = row["fea_s_per_step"] / r[path]["s_per_step"]
                 r[path]["us_per_vertex"] = 1e6 * r[path]["s_per_step"] / row["vertices"]
                 # tetrahedra per vertex (and so edges per vertex) grow as a thin plate is refined
                 r[path]["us_per_edge"] = 1e6 * r[path]["s_per_step"] / edges
+                r[path]["achieved_gflop_per_s"] = r["gflop_per_step"] / r[path]["s_per_step"]
             r["fast_over_first_version"] = r["first_version"]["s_per_step"] / r["fast"]["s_per_step"]
             if "compiled" in r:
                 r["compiled_over_first_version"] = r["first_version"]["s_per_step"] / r["compiled"]["s_per_step"]

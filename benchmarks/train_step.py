@@ -1,8 +1,9 @@
-"""Training steps/s (forward + backward + Adam) of the first version's path (fp32) against the
-bf16-autocast path and bf16 + ``torch.compile`` (``train.compile: true``; compile time reported,
-not counted per step), measured in the same run, with the achieved GFLOP/s of each
-(``torch.utils.flop_counter``, counted on the eager model): 2D deformable-plate configs at batch 16,
-3D deforming-plate configs at batch 2. Prints JSON.
+"""Training steps/s (forward + backward + Adam) of the first version's path (fp32, its Graph-Net
+block: ``first_version.py``) against today's block in fp32, the bf16-autocast path and bf16 +
+``torch.compile`` (``train.compile: true``; compile time reported, not counted per step), measured
+in the same run, with the achieved GFLOP/s of each (``torch.utils.flop_counter``, counted on the
+eager model) next to the machine's matrix-product rate measured in the same run (``peak.py``):
+2D deformable-plate configs at batch 16, 3D deforming-plate configs at batch 2. Prints JSON.
 
 ``--cache DIR`` keeps the generated training samples in ``DIR/<scenario>`` (generated where
 missing), so a GPU machine without gmsh uses samples prepared on a CPU machine
@@ -19,6 +20,9 @@ from pathlib import Path
 
 import torch
 from torch.utils.flop_counter import FlopCounterMode
+
+from first_version import first_version_blocks
+from peak import machine_peaks
 
 from sgunet.config import load_config
 from sgunet.data.generate import generate
@@ -38,7 +42,10 @@ def step_fn(sim, opt, batch):
     return step
 
 
-def measure(cfg, batch, precision, repeats, device, compiled=False):
+def measure(cfg, batch, precision, repeats, device, compiled=False, first_version=False):
+    if first_version:
+        with first_version_blocks():
+            return measure(cfg, batch, precision, repeats, device)
     torch.manual_seed(0)
     sim = LearnedSimulator(cfg["model"], precision=precision).to(device)
     opt = torch.optim.Adam(sim.parameters(), 1e-4)
@@ -87,6 +94,8 @@ def main():
     out = {"benchmark": "train_step", "threads": torch.get_num_threads(), "device": str(device), "rows": []}
     if device.type == "cuda":
         out["card"] = torch.cuda.get_device_name(device)
+    if not args.prepare:
+        out["machine"] = machine_peaks(64, device)  # the configs' latent size
     # short paths with the per-step motion of the full ones (the continuity rule refuses big steps)
     cases = [("deformable_plate", 16, 10, {}, ("sgunet_deformable_plate", "mgn_deformable_plate")),
              ("deforming_plate", 2, 2, {"target_vertices": args.vertices_3d, "path_fraction": 0.02},
@@ -102,12 +111,15 @@ def main():
             ds = dataset_for(cfg, data, "train")
             batch = collate([ds[(i * 2) % len(ds)] for i in range(batch_size)]).to(device)
             row = {"config": name, "batch_size": batch_size, "mesh_nodes": int(batch.x_mesh.shape[0]),
+                   "first_version": measure(cfg, batch, "fp32", args.repeats, device, first_version=True),
                    "fp32": measure(cfg, batch, "fp32", args.repeats, device),
                    "bf16": measure(cfg, batch, "bf16", args.repeats, device)}
-            row["speedup_bf16_over_fp32"] = row["fp32"]["s_per_step"] / row["bf16"]["s_per_step"]
             if not args.no_compile:
                 row["compiled_bf16"] = measure(cfg, batch, "bf16", args.repeats, device, compiled=True)
-                row["speedup_compiled_over_fp32"] = row["fp32"]["s_per_step"] / row["compiled_bf16"]["s_per_step"]
+            for path in ("fp32", "bf16", "compiled_bf16"):
+                if path in row:
+                    row[f"speedup_{path}_over_first_version"] = (row["first_version"]["s_per_step"]
+                                                                 / row[path]["s_per_step"])
             print(json.dumps(row), file=sys.stderr, flush=True)  # progress; stdout is one JSON document
             out["rows"].append(row)
     if not args.prepare:

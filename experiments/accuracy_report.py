@@ -10,6 +10,7 @@ below the table: best validation at 1,000 / 2,000 / 3,000 / 4,000 steps and its 
 
 Usage: python experiments/accuracy_report.py [SPEC] [--long RUN_DIR]"""
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -31,6 +32,26 @@ def fmt(values, digits=4):
 def long_runs(out: Path) -> list[Path]:
     """The single long runs recorded with ``--long`` (one JSON each)."""
     return sorted(out.glob("default_*.json")) + sorted(out.glob("pool8*.json"))
+
+
+def seed_groups(out: Path) -> dict[str, list[dict]]:
+    """Long runs repeated with other seeds (``NAME``, ``NAME_s2``, ``NAME_s3``, ...), by ``NAME``:
+    the groups of two or more runs."""
+    groups = {}
+    for path in long_runs(out):
+        groups.setdefault(re.sub(r"_s\d+$", "", path.stem), []).append(json.loads(path.read_text()))
+    return {name: sorted(recs, key=lambda r: r["seed"]) for name, recs in groups.items() if len(recs) > 1}
+
+
+def seed_group_line(name: str, recs: list[dict]) -> str:
+    """One line on a long run over its seeds: wall time and test RMSE against rest per seed, mean ± std."""
+    ratio = [r["test"]["rmse_all"]["mean"] / r["test"]["rest_rmse_all"]["mean"] for r in recs]
+    minutes = [r["wall_time_s"] / 60 for r in recs]
+    return (f"`{name}` over {len(recs)} seeds ({', '.join(str(r['seed']) for r in recs)}; same command, "
+            f"`--seed` changed): wall time {', '.join(f'{m:.1f}' for m in minutes)} min (max {max(minutes):.1f}); "
+            f"test RMSE {fmt([r['test']['rmse_all']['mean'] for r in recs])}; "
+            f"× rest {', '.join(f'{x:.3f}' for x in ratio)} = {fmt(ratio, 3)}×; "
+            f"× rigid follow {fmt([r['test']['rmse_all']['mean'] / r['test']['follow_rmse_all']['mean'] for r in recs], 3)}×")
 
 
 # the recipe choices made on these runs: (chosen row, row it replaced, what changed)
@@ -142,6 +163,9 @@ def main(spec_path="experiments/accuracy.yaml"):
                     f"{t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× rigid follow (ratios of the means, "
                     f"as in the table; mean of the per-trajectory ratios {t['rmse_vs_rest']['mean']:.3f}× rest); "
                     f"@1 {t['rmse_1']['mean']:.3g}, @10 {t['rmse_10']['mean']:.3g}, @50 {t['rmse_50']['mean']:.3g}."]
+    groups = seed_groups(out)
+    if groups:
+        lines += ["", "Long runs over seeds:", ""] + [f"- {seed_group_line(n, recs)}" for n, recs in groups.items()]
     fits = sorted(out.glob("one_step_*.json"))
     if fits:
         lines += ["", "One-step fit (`python experiments/one_step_error.py RUN`, 10 validation plates, every third "
@@ -196,10 +220,11 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         lines.append(f"- `{path.stem}` (`{rec['config']['name']}`, input noise {rec['config']['data']['noise_std']:g}, "
                      f"{rec['steps']} steps, {rec['config']['train'].get('precision', 'fp32')}, "
                      f"{rec['wall_time_s'] / 60:.0f} min on one shared core, best validation checkpoint at "
-                     f"{best_checkpoint_minutes(rec):.0f} min, 1 seed): "
+                     f"{best_checkpoint_minutes(rec):.0f} min, seed {rec['seed']}): "
                      f"test {t['rmse_all']['mean']:.4g} = {t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest, "
                      f"{t['rmse_all']['mean'] / t['follow_rmse_all']['mean']:.3f}× rigid follow; "
                      f"rmse_50 / rmse_1 {t['rmse_50']['mean'] / t['rmse_1']['mean']:.0f}")
+    lines += [f"- {seed_group_line(n, recs)}" for n, recs in seed_groups(out).items()]
     runs3d = [json.loads(p.read_text()) for p in sorted(Path("results/accuracy3d/runs").glob("*.json"))]
     if runs3d:
         t3 = [r["scores"]["test"] for r in runs3d]

@@ -8,6 +8,7 @@ from sgunet.graph.batch import collate
 from sgunet.graph.hetero import build_sample, build_topology
 from sgunet.models import build_model, parameter_count, receptive_field
 from sgunet.models.heterogeneous import feature_sizes
+from sgunet.models.layers import GraphNetBlock
 
 
 def grid_mesh(nx, ny, seed=0):
@@ -31,6 +32,25 @@ def sample_for(pos, cells, x_t, x_next, ratios, node_type=None, hierarchy=None):
 
 def normalized_inputs(batch):
     return {"x_mesh": batch.x_mesh, "x_elem": batch.x_elem, "edge_attr": {k: es.features for k, es in batch.edge_sets.items()}}
+
+
+def test_graph_net_block_is_the_edge_mlp_on_the_concatenation():
+    """The split first layer (per-node projections gathered to edges) gives the textbook block,
+    e_ij <- e_ij + f_e(x_src_i | x_tgt_j | e_ij), x_j <- x_j + f_n(x_j | sum_i e_ij), in values and gradients."""
+    torch.manual_seed(0)
+    block = GraphNetBlock(latent=8, hidden_layers=2).double()
+    x_src, x_tgt, e = (torch.randn(n, 8, dtype=torch.float64, requires_grad=True) for n in (5, 4, 12))
+    index = torch.stack([torch.randint(0, 5, (12,)), torch.randint(0, 4, (12,))])
+    got = block(x_src, x_tgt, index, e)
+    e_ref = e + block.edge_mlp(torch.cat([x_src[index[0]], x_tgt[index[1]], e], dim=1))
+    agg = torch.zeros(4, 8, dtype=torch.float64).index_add(0, index[1], e_ref)
+    ref = (x_tgt + block.node_mlp(torch.cat([x_tgt, agg], dim=1)), e_ref)
+    for a, b in zip(got, ref):
+        torch.testing.assert_close(a, b)
+    grads = [torch.autograd.grad(sum(t.square().sum() for t in out), (x_src, x_tgt, e) + tuple(block.parameters()))
+             for out in (got, ref)]
+    for a, b in zip(*grads):
+        torch.testing.assert_close(a, b)
 
 
 @pytest.mark.parametrize("kind", ["sgunet", "mgn"])

@@ -1,0 +1,30 @@
+"""The machine's matrix-product rate, measured in the benchmark's own run so that achieved GFLOP/s
+can be read against it: a model whose every FLOP is a matrix product cannot beat FLOPs / peak."""
+import time
+
+import torch
+
+
+def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, device: torch.device, repeats: int = 10) -> float:
+    """GFLOP/s of ``[rows, inner] @ [inner, cols]`` in ``dtype`` on ``device`` (median of ``repeats``)."""
+    a = torch.randn(rows, inner, device=device).to(dtype)
+    b = torch.randn(inner, cols, device=device).to(dtype)
+    times = []
+    for i in range(repeats + 2):
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        a @ b
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        if i >= 2:  # the first two warm up the kernels
+            times.append(time.perf_counter() - t0)
+    return 2 * rows * inner * cols / sorted(times)[len(times) // 2] / 1e9
+
+
+def machine_peaks(latent: int, device: torch.device) -> dict:
+    """GFLOP/s of fp32 and bf16 products at a message-passing layer's shape (100k edges x latent x
+    latent) and at a large square (2048^3), the best this device's library reaches."""
+    return {f"{name}_{tag}_gflop_per_s": gemm_gflop_per_s(*shape, dtype, device)
+            for name, dtype in (("fp32", torch.float32), ("bf16", torch.bfloat16))
+            for tag, shape in (("edge_layer", (100_000, latent, latent)), ("square", (2048, 2048, 2048)))}
