@@ -107,3 +107,11 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n3e3,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.003, model.node_displacement=false, "model.ratios=[8]"]}
+  # input noise 0.001 on Table 1's pooling ratio 2 (the Table 1 config still has 0.0003: r8n1e3 was
+  # measured on ratio 8 only), and 0.002 on ratio 8 (0.001 was far better than 0.0003, 0.003 worse)
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: n1e3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n2e3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.002, model.node_displacement=false, "model.ratios=[8]"]}
