@@ -110,3 +110,15 @@ def test_demo_end_to_end_small(tmp_path, monkeypatch):
     text = report.read_text()
     assert "sgunet_deformable_plate" in text and "mgn_deformable_plate" in text
     assert (tmp_path / "demo" / "rollout_test0.png").exists() and (tmp_path / "demo" / "results.json").exists()
+
+
+def test_every_option_says_what_it_is():
+    """``sgunet CMD --help`` explains each argument (ones with a fixed list of choices show the list)."""
+    import argparse
+
+    from sgunet.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    missing = [f"{cmd} {a.dest}" for cmd, parser in sub.choices.items() for a in parser._actions
+               if not isinstance(a, argparse._HelpAction) and not a.help and not a.choices]
+    assert not missing, missing
