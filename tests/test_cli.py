@@ -106,7 +106,7 @@ def test_demo_end_to_end_small(tmp_path, monkeypatch):
     from sgunet import demo
 
     monkeypatch.setattr(demo, "DEMO_SPLITS", {"train": 4, "valid": 2, "test": 2})
-    report = demo.run_demo(tmp_path / "demo", minutes=0.1, steps=20, device="cpu")
+    report = demo.run_demo(tmp_path / "demo", steps=20, device="cpu")
     text = report.read_text()
     assert "sgunet_deformable_plate" in text and "mgn_deformable_plate" in text
     assert (tmp_path / "demo" / "rollout_test0.png").exists() and (tmp_path / "demo" / "results.json").exists()

@@ -206,7 +206,7 @@ def cmd_demo(args: argparse.Namespace) -> int | None:
     """The README's main job: generate 2D plates, train SguNet and MGN, evaluate and render."""
     from .demo import run_demo
 
-    run_demo(Path(args.out), minutes=args.minutes, device=args.device)
+    run_demo(Path(args.out), device=args.device)
 
 
 # ------------------------------------------------------------------ parser
@@ -309,7 +309,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("demo", help="small end-to-end run on generated 2D plates")
     s.add_argument("--out", default="runs/demo", help="folder for the data, runs and report")
-    s.add_argument("--minutes", type=float, default=8.0, help="training budget for both models together")
     _add_engine_options(s, precision=False)
     s.set_defaults(fn=cmd_demo)
     return p

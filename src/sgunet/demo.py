@@ -29,9 +29,9 @@ def _train_one(args):
     return name, train(cfg, data, out, steps=steps, seed=0, resume=True, progress=False, device=device)
 
 
-def run_demo(out: Path, minutes: float = 8.0, steps: int = DEMO_STEPS, device: str = "auto") -> Path:
-    """Generate 2D plates, train SguNet and MGN side by side within ``minutes``, evaluate both next to
-    the trivial predictors and render; returns the report's path."""
+def run_demo(out: Path, steps: int = DEMO_STEPS, device: str = "auto") -> Path:
+    """Generate 2D plates, train SguNet and MGN side by side for ``steps`` steps each, evaluate both
+    next to the trivial predictors and render; returns the report's path."""
     from .data.generate import generate
     from .data.storage import TrajectoryStore
     from .parallel import spawn_pool
@@ -39,8 +39,8 @@ def run_demo(out: Path, minutes: float = 8.0, steps: int = DEMO_STEPS, device: s
     from .viz.render import compare_frames, validation_curves
 
     out.mkdir(parents=True, exist_ok=True)
-    print(f"sgunet demo: about {minutes + 2:.0f} minutes on 2 CPU cores — generate {sum(DEMO_SPLITS.values())} "
-          f"2D plate trajectories, train SguNet and MGN for {steps} steps each, evaluate, report in {out}", flush=True)
+    print(f"sgunet demo: generate {sum(DEMO_SPLITS.values())} 2D plate trajectories, train SguNet and MGN "
+          f"side by side for {steps} steps each (one CPU thread each), evaluate, report in {out}", flush=True)
     t0 = time.perf_counter()
     data = out / "data"
     gen = generate("deformable_plate", data, DEMO_SPLITS, seed=0, workers=2)
