@@ -6,11 +6,9 @@ process so that its peak RSS is its own. Prints JSON.
 Usage: python benchmarks/convert_memory.py [--trajectories 200] [--steps 400] [--nodes 1300]"""
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np

@@ -86,7 +86,7 @@ def test_small_strain_limit_is_linear_elasticity(block):
 
 def test_agrees_with_scikit_fem(block):
     """Same mesh, same Neo-Hookean energy, same Dirichlet load, solved by scikit-fem's own forms."""
-    skfem = pytest.importorskip("skfem")
+    pytest.importorskip("skfem")
     from skfem import Basis, BilinearForm, ElementTetP1, ElementVector, LinearForm, MeshTet, condense, solve
     from skfem.helpers import ddot, grad
 

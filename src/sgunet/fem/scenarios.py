@@ -41,7 +41,6 @@ class Scene:
         self.cells = np.concatenate([b.cells + o for b, o in zip(self.bodies, offsets)])
         self.body = np.concatenate([np.full(len(b.cells), i) for i, b in enumerate(self.bodies)]).astype(np.int32)
         self.lame = np.concatenate([np.tile([b.lam, b.mu], (len(b.cells), 1)) for b in self.bodies])
-        self.node_body = np.concatenate([np.full(len(b.points), i) for i, b in enumerate(self.bodies)])
         self.rigid_node = np.concatenate([np.full(len(b.points), b.rigid) for b in self.bodies])
         self.rigid_cell = np.concatenate([np.full(len(b.cells), b.rigid) for b in self.bodies])
         self.num_deformable_nodes = int((~self.rigid_node).sum())
