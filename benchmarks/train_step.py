@@ -1,7 +1,7 @@
 """Training steps/s (forward + backward + Adam) of the first version's path (fp32, its Graph-Net
-block: ``first_version.py``) against today's block in fp32, the bf16-autocast path and bf16 +
-``torch.compile`` (``train.compile: true``; compile time reported, not counted per step), measured
-in the same run, with the achieved GFLOP/s of each (``torch.utils.flop_counter``, counted on the
+block: ``first_version.py``, per-tensor Adam) against today's block (and fused Adam, as in
+``sgunet train``) in fp32, the bf16-autocast path and bf16 + ``torch.compile`` (``train.compile:
+true``; compile time reported, not counted per step), measured in the same run, with the achieved GFLOP/s of each (``torch.utils.flop_counter``, counted on the
 eager model) next to the machine's matrix-product rate measured in the same run (``peak.py``):
 2D deformable-plate configs at batch 16, 3D deforming-plate configs at batch 2. Prints JSON.
 
@@ -28,7 +28,7 @@ from sgunet.config import load_config
 from sgunet.data.generate import generate
 from sgunet.graph.batch import collate
 from sgunet.train.device import resolve_device
-from sgunet.train.loop import dataset_for
+from sgunet.train.loop import adam, dataset_for
 from sgunet.train.simulator import LearnedSimulator
 
 
@@ -42,13 +42,14 @@ def step_fn(sim, opt, batch):
     return step
 
 
-def measure(cfg, batch, precision, repeats, device, compiled=False, first_version=False):
+def measure(cfg, batch, precision, repeats, device, compiled=False, first_version=False, old_adam=False):
     if first_version:
         with first_version_blocks():
-            return measure(cfg, batch, precision, repeats, device)
+            return measure(cfg, batch, precision, repeats, device, old_adam=True)
     torch.manual_seed(0)
     sim = LearnedSimulator(cfg["model"], precision=precision).to(device)
-    opt = torch.optim.Adam(sim.parameters(), 1e-4)
+    # the first version's Adam looped over the parameters; today's training runs' is fused
+    opt = torch.optim.Adam(sim.parameters(), 1e-4) if old_adam else adam(sim.parameters(), 1e-4, device)
     step = step_fn(sim, opt, batch)
     with FlopCounterMode(display=False) as counter:
         step()

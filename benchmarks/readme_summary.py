@@ -1,0 +1,85 @@
+"""The README's engine summary, made from the committed benchmark JSONs (never typed): the learned
+rollout against our FEA with the bound that FLOPs and the machine's matrix-product rate set, the
+training step against the first version's, DFS pooling against SciPy. Rewrites the block between
+``<!-- engine:start -->`` and ``<!-- engine:end -->`` of README.md.
+
+Usage: python benchmarks/readme_summary.py"""
+import json
+from pathlib import Path
+
+RESULTS = Path("results")
+MODELS = {"sgunet_deforming_plate": "SguNet", "mgn_deforming_plate": "MGN"}
+
+
+def rollout_lines(bench: dict) -> list[str]:
+    peak = bench["machine"]
+    lines = [f"Learned rollout against our FEA, 3D plates, one CPU thread (`results/bench_rollout_vs_fea.json`; "
+             f"machine: bf16 matrix products {peak['bf16_edge_layer_gflop_per_s']:.0f} GFLOP/s at a message-passing "
+             f"layer's shape, {peak['bf16_square_gflop_per_s']:.0f} at 2048³, fp32 {peak['fp32_square_gflop_per_s']:.0f}, "
+             "measured in the same run). × FEA: FEA s/step over learned s/step; bound: the step's FLOPs at the bf16 "
+             "rate, the most any implementation of the model reaches here:", "",
+             "| vertices | FEA s/step | model | first version × FEA | compiled bf16 × FEA | bound × FEA | "
+             "compiled GFLOP/s | µs per vertex (compiled) |", "|---|---|---|---|---|---|---|---|"]
+    for row in bench["rows"]:
+        for name, label in MODELS.items():
+            r = row["models"][name]
+            lines.append(f"| {row['vertices']:,} | {row['fea_s_per_step']:.3f} | {label} | "
+                         f"{r['first_version']['speedup_vs_fea']:.2f} | {r['compiled']['speedup_vs_fea']:.2f} | "
+                         f"{r['bound_speedup_vs_fea']:.2f} | {r['compiled']['achieved_gflop_per_s']:.0f} | "
+                         f"{r['compiled']['us_per_vertex']:.0f} |")
+    # the engine issue's targets: >= 3x the FEA at ~4k vertices, >= 5x at ~20k (the rows nearest them)
+    rate = peak["bf16_edge_layer_gflop_per_s"]
+    for target, vertices in ((3, 4000), (5, 20000)):
+        row = min(bench["rows"], key=lambda r: abs(r["vertices"] - vertices))
+        need = {label: target / row["models"][name]["bound_speedup_vs_fea"] for name, label in MODELS.items()}
+        if target == 3:
+            lines.append("")
+        lines.append(f"- ≥ {target}× the FEA at {row['vertices']:,} vertices needs the whole step at "
+                     + ", ".join(f"{100 * v:.0f}% ({label})" for label, v in need.items())
+                     + " of the bf16 rate (over 100%: beyond any implementation of the model on this machine)")
+    achieved = [row["models"][name]["compiled"]["achieved_gflop_per_s"] / rate for row in bench["rows"] for name in MODELS]
+    for name, label in MODELS.items():
+        per = {unit: [row["models"][name]["compiled"][f"us_per_{unit}"] for row in bench["rows"]] for unit in ("vertex", "edge")}
+        flops = [row["models"][name]["gflop_per_step"] / row["vertices"] for row in bench["rows"]]
+        lines.append(f"- {label}, compiled: cost per vertex from {bench['rows'][0]['vertices']:,} to "
+                     f"{bench['rows'][-1]['vertices']:,} vertices varies {max(per['vertex']) / min(per['vertex']):.2f}× "
+                     f"(max / min), per edge {max(per['edge']) / min(per['edge']):.2f}×; the model's FLOPs per vertex "
+                     f"{max(flops) / min(flops):.2f}× (the plates' edges per vertex grow as they are refined)")
+    lines.append(f"- the compiled path runs at {100 * min(achieved):.0f}–{100 * max(achieved):.0f}% of the bf16 rate")
+    return lines
+
+
+def train_lines(bench: dict) -> list[str]:
+    peak = bench["machine"]["bf16_edge_layer_gflop_per_s"]
+    lines = ["", "Training step (forward, backward, Adam; `results/bench_train_step.json`, one CPU thread), "
+                 "speed-up over the first version's path (fp32) at the same batch:", "",
+             "| config | batch | first version s/step | fp32 | bf16 | compiled bf16 | bound (FLOPs at the bf16 rate) | "
+             f"compiled GFLOP/s (of {peak:.0f}) |", "|---|---|---|---|---|---|---|---|"]
+    for r in bench["rows"]:
+        lines.append(f"| `{r['config']}` | {r['batch_size']} | {r['first_version']['s_per_step']:.3f} | "
+                     f"{r['speedup_fp32_over_first_version']:.2f}× | {r['speedup_bf16_over_first_version']:.2f}× | "
+                     f"{r['speedup_compiled_bf16_over_first_version']:.2f}× | "
+                     f"{r['first_version']['s_per_step'] * peak / r['first_version']['gflop_per_step']:.2f}× | "
+                     f"{r['compiled_bf16']['achieved_gflop_per_s']:.0f} |")
+    return lines
+
+
+def pooling_lines(bench: dict) -> list[str]:
+    big = max(bench["rows"], key=lambda r: r["nodes"])
+    return ["", f"DFS pooling (Algorithm 1, ratio {bench['pooling_ratio']}) of {big['nodes']:,} nodes: "
+                f"{big['dfs_pooling_s']:.2f} s, {big['ratio_to_connected_components']:.1f}× SciPy's "
+                f"`connected_components` on the same graph (`results/bench_pooling.json`)."]
+
+
+def main() -> None:
+    lines = (rollout_lines(json.loads((RESULTS / "bench_rollout_vs_fea.json").read_text()))
+             + train_lines(json.loads((RESULTS / "bench_train_step.json").read_text()))
+             + pooling_lines(json.loads((RESULTS / "bench_pooling.json").read_text())))
+    readme = Path("README.md")
+    head, rest = readme.read_text().split("<!-- engine:start -->")
+    _, tail = rest.split("<!-- engine:end -->")
+    readme.write_text(head + "<!-- engine:start -->\n" + "\n".join(lines) + "\n<!-- engine:end -->" + tail)
+
+
+if __name__ == "__main__":
+    main()
