@@ -154,12 +154,16 @@ def test_checkpoints_load_weights_only(plate_data, tmp_path):
     assert "model" in state and "optimizer" in state
 
 
-def test_ddp_two_processes_identical_replicas(plate_data, tmp_path):
+@pytest.mark.parametrize("budget", [None, 0.05], ids=["steps", "time_budget"])
+def test_ddp_two_processes_identical_replicas(plate_data, tmp_path, budget):
+    """Both replicas end identical; with a time budget, rank 0's clock ends both at the same step."""
+    extra = [] if budget is None else [f"train.minutes={budget}"]
+    steps = 6 if budget is None else 100_000
     code = (
         "import sys, json, torch; torch.set_num_threads(1);"
         "from sgunet.config import load_config; from sgunet.train.loop import train;"
-        f"c = load_config('sgunet_deformable_plate', {FAST!r});"
-        f"s = train(c, {str(plate_data)!r}, {str(tmp_path / 'ddp')!r}, steps=6, progress=False);"
+        f"c = load_config('sgunet_deformable_plate', {FAST + extra!r});"
+        f"s = train(c, {str(plate_data)!r}, {str(tmp_path / 'ddp')!r}, steps={steps}, progress=False);"
         "import os, pathlib; pathlib.Path(" + repr(str(tmp_path)) + ", 'rank' + os.environ['RANK']).write_text("
         "str(s['ddp_replicas_identical']))"
     )
@@ -178,3 +182,52 @@ def test_ddp_two_processes_identical_replicas(plate_data, tmp_path):
     assert [(tmp_path / f"rank{r}").read_text() for r in range(2)] == ["True", "True"]
     summary = json.loads((tmp_path / "ddp" / "summary.json").read_text())
     assert summary["world_size"] == 2
+    assert summary["stopped_by"] == ("steps" if budget is None else "minutes")
+
+
+class _FakeTime:
+    """A clock that advances half a second each time it is read."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def perf_counter(self):
+        self.t += 0.5
+        return self.t
+
+
+def test_time_budget_ends_the_run_and_the_lr_schedule_with_it(plate_data, tmp_path, monkeypatch):
+    import sgunet.train.loop as loop
+
+    clock = _FakeTime()
+    monkeypatch.setattr(loop, "time", clock)
+    c = cfg(extra=["train.minutes=0.5", "train.lr_schedule=cosine", "train.lr_warmup=0"])
+    summary = train(c, plate_data, tmp_path / "run", steps=1000, progress=False)
+    assert summary["stopped_by"] == "minutes" and 5 < summary["steps"] < 1000
+    assert summary["wall_time_s"] >= 30.0
+    last = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert last["step"] == summary["steps"] and summary["history"][-1]["step"] == summary["steps"]
+    # the schedule's progress is the share of the budget spent: at the end, lr_final (cosine)
+    assert last["scheduler"]["_last_lr"][0] == pytest.approx(c["train"]["lr_final"], rel=0.05)
+    # resuming a run whose budget is spent trains no further
+    again = train(c, plate_data, tmp_path / "run", steps=1000, resume=True, progress=False)
+    assert again["steps"] == summary["steps"]
+
+
+def test_lr_schedule_follows_the_budget_when_it_is_further_along():
+    from sgunet.train.loop import _lr_lambda
+
+    class Half:
+        def fraction(self):
+            return 0.5
+
+    tc = {"lr": 1e-3, "lr_final": 1e-5, "lr_schedule": "cosine"}
+    by_steps, by_time = _lr_lambda(tc, 100), _lr_lambda(tc, 100, Half())
+    assert by_time(10) == pytest.approx(by_steps(50)) and by_time(80) == pytest.approx(by_steps(80))
+
+
+def test_a_time_budget_must_be_positive():
+    from sgunet.train.loop import TrainingClock
+
+    with pytest.raises(ValueError, match="train.minutes"):
+        TrainingClock(0)

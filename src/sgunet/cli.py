@@ -99,7 +99,7 @@ def _train_common(args, prepare=None):
     from .config import load_config
     from .train.loop import train
 
-    cfg = load_config(args.config, args.override)
+    cfg = load_config(args.config, args.override + ([f"train.minutes={args.minutes}"] if args.minutes else []))
     out = Path(args.out)
     _setup_logging(out)
     summary = train(cfg, args.data, out, steps=args.steps, seed=args.seed, fraction=args.fraction,
@@ -261,6 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--steps", type=int, help="training steps (default: the config's train.steps)")
         s.add_argument("--seed", type=int, help="default: the config's train.seed")
         s.add_argument("--fraction", type=int, default=1, help="keep 1/K of the training trajectories")
+        s.add_argument("--minutes", type=float,
+                       help="time budget: stop at --steps or after this much wall time, whichever comes first; "
+                            "the LR schedule ends with the budget (train.minutes)")
         s.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint")
         if name == "finetune":
             s.add_argument("--pretrained", required=True, help="checkpoint path or shipped name (abcd-mini)")

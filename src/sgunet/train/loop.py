@@ -79,9 +79,38 @@ def adam(params, lr: float, device: torch.device) -> torch.optim.Adam:
     return torch.optim.Adam(params, lr=lr, fused=device.type in ("cpu", "cuda"))
 
 
-def _lr_lambda(cfg_train: dict, total_steps: int):
+class TrainingClock:
+    """Wall time of a run, validation included and counted across resumes, against an optional
+    budget of ``minutes`` (``train.minutes``): a run ends at its last step or when the budget is
+    spent, whichever comes first, and its LR schedule follows whichever is further along."""
+
+    def __init__(self, minutes: float | None = None):
+        if minutes is not None and minutes <= 0:
+            raise ValueError(f"train.minutes must be positive, got {minutes}")
+        self.budget_s = None if minutes is None else 60.0 * float(minutes)
+        self.resume_at(0.0)
+
+    def resume_at(self, elapsed_s: float) -> None:
+        """Continue counting from ``elapsed_s`` seconds already spent."""
+        self._start = time.perf_counter() - elapsed_s
+
+    def elapsed(self) -> float:
+        """Seconds spent so far."""
+        return time.perf_counter() - self._start
+
+    def fraction(self) -> float:
+        """Share of the budget spent, in [0, 1] (0 without a budget)."""
+        return 0.0 if self.budget_s is None else min(self.elapsed() / self.budget_s, 1.0)
+
+    def spent(self) -> bool:
+        """Whether the budget is used up (never without one)."""
+        return self.budget_s is not None and self.elapsed() >= self.budget_s
+
+
+def _lr_lambda(cfg_train: dict, total_steps: int, clock: TrainingClock | None = None):
     """LR factor per step: linear warm-up over ``lr_warmup`` steps, then ``lr_schedule``
-    (``exponential`` or ``cosine``) from ``lr`` to ``lr_final`` at ``total_steps``."""
+    (``exponential`` or ``cosine``) from ``lr`` to ``lr_final`` at ``total_steps`` or, with a
+    time budget, at the end of the budget if that comes first."""
     ratio = cfg_train.get("lr_final", cfg_train["lr"]) / cfg_train["lr"]
     warmup = int(cfg_train.get("lr_warmup", 0))
     schedule = cfg_train.get("lr_schedule", "exponential")
@@ -92,6 +121,8 @@ def _lr_lambda(cfg_train: dict, total_steps: int):
         if step < warmup:
             return (step + 1) / warmup
         progress = min((step - warmup) / max(total_steps - warmup, 1), 1.0)
+        if clock is not None:
+            progress = max(progress, clock.fraction())
         if schedule == "cosine":  # Python floats: numpy scalars would break weights_only checkpoint loading
             return ratio + (1 - ratio) * 0.5 * (1 + math.cos(math.pi * progress))
         return ratio ** progress
@@ -198,11 +229,12 @@ class _Optimisation:
         if self.regularizer is not None:
             self.regularizer.to(device)
         self.optimizer = adam(self.simulator.parameters(), tc["lr"], device)
-        self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, _lr_lambda(tc, tc["steps"]))
+        self.clock = TrainingClock(tc.get("minutes"))
+        self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, _lr_lambda(tc, tc["steps"], self.clock))
         self.grad_clip = tc.get("grad_clip", 1.0)
         decay = float(tc.get("ema_decay", 0.0))
         self.average = WeightAverage(self.simulator, decay) if decay > 0 else None
-        self.start, self.best, self.history = 0, float("inf"), []
+        self.start, self.best, self.history, self.start_wall_s = 0, float("inf"), [], 0.0
 
     def inference(self) -> AbstractContextManager[LearnedSimulator]:
         """The simulator with the weights to validate and ship: the averaged ones when there are."""
@@ -229,7 +261,7 @@ class _Optimisation:
             self.average.averaged_state_dict(self.simulator)
         state = {"config": self.cfg, "model": weights, "optimizer": self.optimizer.state_dict(),
                  "scheduler": self.scheduler.state_dict(), "step": step, "best_valid": self.best,
-                 "history": json.dumps(self.history)}
+                 "history": json.dumps(self.history), "wall_s": self.clock.elapsed()}
         if self.average is not None:
             state["live_model"], state["average"] = self.simulator.state_dict(), self.average.state_dict()
         if self.regularizer is not None:
@@ -255,6 +287,8 @@ class _Optimisation:
             self.regularizer.load_state_dict(state["regularizer"])
         self.start, self.best = int(state["step"]), float(state["best_valid"])
         self.history = json.loads(state["history"])
+        # checkpoints from before the clock was saved: the last validation's time
+        self.start_wall_s = state.get("wall_s", self.history[-1]["wall_s"] if self.history else 0.0)
 
 
 class _RunLog:
@@ -325,12 +359,12 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
         model = torch.nn.parallel.DistributedDataParallel(
             run.simulator, device_ids=[run_device.index] if run_device.type == "cuda" else None)
     unroll = int(tc.get("pushforward", 0))
-    # wall time counts across resumes, so validation can be plotted against training time
-    t_start = time.perf_counter() - (run.history[-1].get("wall_s", 0.0) if run.history else 0.0)
     runlog = _RunLog(out, steps, lines=not progress)
     bar = tqdm(total=steps, initial=run.start, desc=f"train {cfg.get('name', '')}", disable=not progress or rank != 0)
     step = run.start
-    for items in StepBatchSampler(len(train_set), tc["batch_size"], seed, run.start, steps, rank):
+    sampler = StepBatchSampler(len(train_set), tc["batch_size"], seed, run.start, steps, rank)
+    run.clock.resume_at(run.start_wall_s)  # the budget counts training and validation, not the set-up
+    for items in ([] if run.clock.spent() else sampler):
         if unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
             batch = pushforward_batch(run.simulator, train_set, items, unroll)
         else:
@@ -340,25 +374,30 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
         runlog.losses.append(run.step(model, batch))
         step += 1
         bar.update(1)
-        if rank != 0:
-            continue
-        if step % tc.get("log_every", 50) == 0 or step == steps:
-            runlog.interval(step, run.scheduler.get_last_lr()[0], bar)
-        if step % tc.get("valid_every", 1000) == 0 or step == steps:
-            with run.inference() as simulator:
-                rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
-            run.history.append({"step": step, "valid_rmse": rmse, "wall_s": time.perf_counter() - t_start})
-            runlog.validation(step, rmse)
-            if rmse < run.best:
-                run.best = rmse
-                run.checkpoint(out / "best.pt", step)
-        if step % tc.get("checkpoint_every", 500) == 0 or step == steps:
-            run.checkpoint(out / "last.pt", step)
+        last = step == steps or (run.clock.budget_s is not None and _agreed(run.clock.spent(), world, run_device))
+        if rank == 0:
+            if step % tc.get("log_every", 50) == 0 or last:
+                runlog.interval(step, run.scheduler.get_last_lr()[0], bar)
+            if step % tc.get("valid_every", 1000) == 0 or last:
+                with run.inference() as simulator:
+                    rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
+                run.history.append({"step": step, "valid_rmse": rmse, "wall_s": run.clock.elapsed()})
+                runlog.validation(step, rmse)
+                if rmse < run.best:
+                    run.best = rmse
+                    run.checkpoint(out / "best.pt", step)
+            if step % tc.get("checkpoint_every", 500) == 0 or last:
+                run.checkpoint(out / "last.pt", step)
+        if last:
+            break
     bar.close()
-    summary = {"config": cfg, "seed": seed, "fraction": fraction, "steps": steps,
+    if step < steps:
+        log.info("%s: the time budget of %g min ended training at step %d of %d", out, tc["minutes"], step, steps)
+    summary = {"config": cfg, "seed": seed, "fraction": fraction, "steps": step,
+               "stopped_by": "steps" if step >= steps else "minutes",
                "train_trajectories": len(train_set.items), "valid_trajectories": len(valid_set.items),
                "train_items": train_set.items, "valid_items": valid_set.items,
-               "wall_time_s": time.perf_counter() - t_start, "best_valid_rmse": run.best, "history": run.history,
+               "wall_time_s": run.clock.elapsed(), "best_valid_rmse": run.best, "history": run.history,
                "world_size": world}
     if world > 1:
         summary["ddp_replicas_identical"] = _replicas_identical(run.simulator)
@@ -367,6 +406,17 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     if rank == 0:
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _agreed(flag: bool, world: int, device: torch.device) -> bool:
+    """Rank 0's ``flag`` on every rank (a time budget must end all replicas at the same step)."""
+    if world == 1:
+        return flag
+    import torch.distributed as dist
+
+    t = torch.tensor([float(flag)], device=device)
+    dist.broadcast(t, 0)
+    return bool(t.item())
 
 
 def _replicas_identical(module) -> bool:
