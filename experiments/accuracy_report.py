@@ -34,6 +34,12 @@ def long_runs(out: Path) -> list[Path]:
     return sorted(out.glob("default_*.json")) + sorted(out.glob("pool8*.json"))
 
 
+def budget_text(rec: dict) -> str:
+    """", time budget M min" for a run trained with ``--minutes`` (``train.minutes``), else ""."""
+    minutes = rec["config"]["train"].get("minutes")
+    return "" if minutes is None else f" (time budget {minutes:g} min)"
+
+
 def seed_groups(out: Path) -> dict[str, list[dict]]:
     """Long runs repeated with other seeds (``NAME``, ``NAME_s2``, ``NAME_s3``, ...), by ``NAME``:
     the groups of two or more runs."""
@@ -48,7 +54,8 @@ def seed_group_line(name: str, recs: list[dict]) -> str:
     ratio = [r["test"]["rmse_all"]["mean"] / r["test"]["rest_rmse_all"]["mean"] for r in recs]
     minutes = [r["wall_time_s"] / 60 for r in recs]
     return (f"`{name}` over {len(recs)} seeds ({', '.join(str(r['seed']) for r in recs)}; same command, "
-            f"`--seed` changed): wall time {', '.join(f'{m:.1f}' for m in minutes)} min (max {max(minutes):.1f}); "
+            f"`--seed` changed): {', '.join(str(r['steps']) for r in recs)} steps in "
+            f"{', '.join(f'{m:.1f}' for m in minutes)} min (max {max(minutes):.1f}); "
             f"test RMSE {fmt([r['test']['rmse_all']['mean'] for r in recs])}; "
             f"× rest {', '.join(f'{x:.3f}' for x in ratio)} = {fmt(ratio, 3)}×; "
             f"× rigid follow {fmt([r['test']['rmse_all']['mean'] / r['test']['follow_rmse_all']['mean'] for r in recs], 3)}×")
@@ -153,7 +160,8 @@ def main(spec_path="experiments/accuracy.yaml"):
         t = rec["test"]
         precision = rec["config"]["train"].get("precision", "fp32")
         lines += ["", f"**{path.stem}** (`sgunet train {rec['config']['name']}` with the config's recipe of then, "
-                      f"input noise {rec['config']['data']['noise_std']:g}, {rec['steps']} steps, {precision}, seed {rec['seed']}, "
+                      f"input noise {rec['config']['data']['noise_std']:g}, {rec['steps']} steps{budget_text(rec)}, {precision}, "
+                      f"seed {rec['seed']}, "
                       f"{rec['wall_time_s'] / 60:.0f} min on one shared core, best validation checkpoint at "
                       f"{best_checkpoint_minutes(rec):.1f} min): "
                       "best validation RMSE up to step " + ", ".join(f"{n}: {v:.4g}" for n, v in best.items())
@@ -218,7 +226,7 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         rec = json.loads(path.read_text())
         t = rec["test"]
         lines.append(f"- `{path.stem}` (`{rec['config']['name']}`, input noise {rec['config']['data']['noise_std']:g}, "
-                     f"{rec['steps']} steps, {rec['config']['train'].get('precision', 'fp32')}, "
+                     f"{rec['steps']} steps{budget_text(rec)}, {rec['config']['train'].get('precision', 'fp32')}, "
                      f"{rec['wall_time_s'] / 60:.0f} min on one shared core, best validation checkpoint at "
                      f"{best_checkpoint_minutes(rec):.0f} min, seed {rec['seed']}): "
                      f"test {t['rmse_all']['mean']:.4g} = {t['rmse_all']['mean'] / t['rest_rmse_all']['mean']:.3f}× rest, "
