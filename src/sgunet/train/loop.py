@@ -307,14 +307,17 @@ class _RunLog:
                 w.writerow(["step", "loss", "lr", "steps_per_s", "valid_rmse"])
             w.writerow(row)
 
-    def interval(self, step: int, lr: float, bar) -> None:
+    def interval(self, step: int, lr: float, bar, clock: TrainingClock) -> None:
         rate = len(self.losses) / (time.perf_counter() - self.t_last)
         loss = float(np.mean(self.losses))
-        bar.set_postfix(loss=f"{loss:.4g}", steps_per_s=f"{rate:.2f}")
+        left = (self.steps - step) / max(rate, 1e-9)
+        if clock.budget_s is not None:  # the bar counts steps; a time budget may end the run sooner
+            left = min(left, clock.budget_s - clock.elapsed())
+        bar.set_postfix(loss=f"{loss:.4g}", steps_per_s=f"{rate:.2f}", min_left=f"{left / 60:.1f}")
         self._row([step, loss, lr, rate, ""])
         if self.lines:
             log.info("%s step %d/%d loss %.4g, %.2f steps/s, about %.0f s left", self.name, step, self.steps, loss,
-                     rate, (self.steps - step) / max(rate, 1e-9))
+                     rate, left)
         self.losses, self.t_last = [], time.perf_counter()
 
     def validation(self, step: int, rmse: float) -> None:
@@ -377,7 +380,7 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
         last = step == steps or (run.clock.budget_s is not None and _agreed(run.clock.spent(), world, run_device))
         if rank == 0:
             if step % tc.get("log_every", 50) == 0 or last:
-                runlog.interval(step, run.scheduler.get_last_lr()[0], bar)
+                runlog.interval(step, run.scheduler.get_last_lr()[0], bar, run.clock)
             if step % tc.get("valid_every", 1000) == 0 or last:
                 with run.inference() as simulator:
                     rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
