@@ -88,6 +88,8 @@ class TrainingClock:
         if minutes is not None and minutes <= 0:
             raise ValueError(f"train.minutes must be positive, got {minutes}")
         self.budget_s = None if minutes is None else 60.0 * float(minutes)
+        # the longest validation + checkpoint so far: the run's last step needs one, inside the budget
+        self.closing_s = 0.0
         self.resume_at(0.0)
 
     def resume_at(self, elapsed_s: float) -> None:
@@ -99,12 +101,12 @@ class TrainingClock:
         return time.perf_counter() - self._start
 
     def fraction(self) -> float:
-        """Share of the budget spent, in [0, 1] (0 without a budget)."""
-        return 0.0 if self.budget_s is None else min(self.elapsed() / self.budget_s, 1.0)
+        """Share of the budget spent, counting the closing validation ahead, in [0, 1] (0 without a budget)."""
+        return 0.0 if self.budget_s is None else min((self.elapsed() + self.closing_s) / self.budget_s, 1.0)
 
     def spent(self) -> bool:
-        """Whether the budget is used up (never without one)."""
-        return self.budget_s is not None and self.elapsed() >= self.budget_s
+        """Whether the budget is used up once the closing validation is done (never without one)."""
+        return self.budget_s is not None and self.elapsed() + self.closing_s >= self.budget_s
 
 
 def _lr_lambda(cfg_train: dict, total_steps: int, clock: TrainingClock | None = None):
@@ -261,7 +263,8 @@ class _Optimisation:
             self.average.averaged_state_dict(self.simulator)
         state = {"config": self.cfg, "model": weights, "optimizer": self.optimizer.state_dict(),
                  "scheduler": self.scheduler.state_dict(), "step": step, "best_valid": self.best,
-                 "history": json.dumps(self.history), "wall_s": self.clock.elapsed()}
+                 "history": json.dumps(self.history), "wall_s": self.clock.elapsed(),
+                 "closing_s": self.clock.closing_s}
         if self.average is not None:
             state["live_model"], state["average"] = self.simulator.state_dict(), self.average.state_dict()
         if self.regularizer is not None:
@@ -289,6 +292,7 @@ class _Optimisation:
         self.history = json.loads(state["history"])
         # checkpoints from before the clock was saved: the last validation's time
         self.start_wall_s = state.get("wall_s", self.history[-1]["wall_s"] if self.history else 0.0)
+        self.clock.closing_s = state.get("closing_s", 0.0)
 
 
 class _RunLog:
@@ -381,6 +385,7 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
         if rank == 0:
             if step % tc.get("log_every", 50) == 0 or last:
                 runlog.interval(step, run.scheduler.get_last_lr()[0], bar, run.clock)
+            closing = run.clock.elapsed()
             if step % tc.get("valid_every", 1000) == 0 or last:
                 with run.inference() as simulator:
                     rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
@@ -391,6 +396,7 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
                     run.checkpoint(out / "best.pt", step)
             if step % tc.get("checkpoint_every", 500) == 0 or last:
                 run.checkpoint(out / "last.pt", step)
+            run.clock.closing_s = max(run.clock.closing_s, run.clock.elapsed() - closing)
         if last:
             break
     bar.close()
