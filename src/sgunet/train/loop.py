@@ -9,7 +9,7 @@ import math
 import logging
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext
 from pathlib import Path
 
@@ -73,7 +73,7 @@ def _run_device(spec: str | None) -> torch.device:
     return device
 
 
-def adam(params, lr: float, device: torch.device) -> torch.optim.Adam:
+def adam(params: Iterable[torch.nn.Parameter], lr: float, device: torch.device) -> torch.optim.Adam:
     """The training runs' optimiser: Adam, fused into one kernel over all parameters where PyTorch
     has one (CPU, CUDA): the same update as the per-tensor loop, about 5x faster on a CPU."""
     return torch.optim.Adam(params, lr=lr, fused=device.type in ("cpu", "cuda"))
