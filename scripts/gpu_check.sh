@@ -19,6 +19,7 @@ out="${OUT:-results}/gpu"
 mkdir -p "$out"
 if [ "$device" = cpu ]; then
   card="cpu (dry run)"; sizes="4800"; train_steps=20; repeats=2; limit=600
+  export OMP_NUM_THREADS=1  # a CPU shared with other jobs: more threads than free cores stall torch (DDP most)
 else
   python3 -c "import torch, sys; sys.exit(0 if torch.cuda.is_available() else 'gpu_check: torch sees no CUDA device')"
   card=$(python3 -c "import torch; print(torch.cuda.get_device_name(0))"); sizes="4800 31000"; train_steps=1500; repeats=10; limit=150
