@@ -120,16 +120,14 @@ def test_bad_model_config():
         build_model(small_cfg("sgunet", ratios=[0]))
 
 
-def test_pool8_config_differs_from_its_table1_row_only_in_pooling_ratio_and_input_noise():
-    """``sgunet_deformable_plate_pool8`` is the Table 1 2D row with ratio 8 (same weights) and the
-    input noise chosen for it (results/accuracy, row r8n1e3); the rest of the recipe is the same."""
+def test_pool8_config_differs_from_its_table1_row_only_in_pooling_ratio():
+    """``sgunet_deformable_plate_pool8`` is the Table 1 2D row with ratio 8 (same weights); the
+    recipe, input noise 0.001 included (results/accuracy, rows r8n1e3 and n1e3), is the same."""
     row, pool8 = load_config("sgunet_deformable_plate"), load_config("sgunet_deformable_plate_pool8")
     assert {k: v for k, v in pool8["model"].items() if k != "ratios"} == \
         {k: v for k, v in row["model"].items() if k != "ratios"}
     assert pool8["model"]["ratios"] == [8] and row["model"]["ratios"] == [2]
-    assert {k: v for k, v in pool8["data"].items() if k != "noise_std"} == \
-        {k: v for k, v in row["data"].items() if k != "noise_std"}
-    assert pool8["data"]["noise_std"] == 0.001 and row["data"]["noise_std"] == 0.0003
+    assert pool8["data"] == row["data"] and row["data"]["noise_std"] == 0.001
     assert all(pool8[s] == row[s] for s in ("train", "transfer"))
     assert parameter_count(build_model(pool8["model"])) == parameter_count(build_model(row["model"]))
     assert receptive_field(pool8["model"]) == 27

@@ -6,7 +6,7 @@ paper:
 data:
   scenario: deformable_plate
   contact_radius: 0.12
-  noise_std: 0.0003
+  noise_std: 0.001  # results/accuracy/report.md, row n1e3 against lr1e3nodisp (0.0003): chosen on validation, 3 seeds
 model:
   type: sgunet
   encoder_steps: 2

@@ -2,8 +2,8 @@
 # (a pooling ratio has none), a mesh receptive field of 27 instead of 9 (sgunet info). The most
 # accurate 2D model measured: results/accuracy/report.md, row r8 against row lr1e3nodisp (the
 # Table 1 row with the same recipe), then row r8n1e3 (more input noise) against r8, 3 seeds each,
-# chosen on validation. Table 1 reproductions use
-# sgunet_deformable_plate.
+# chosen on validation (the Table 1 row has the same input noise since row n1e3). Table 1
+# reproductions use sgunet_deformable_plate.
 name: sgunet_deformable_plate_pool8
 data:
   scenario: deformable_plate
