@@ -12,10 +12,10 @@ MODELS = {"sgunet_deforming_plate": "SguNet", "mgn_deforming_plate": "MGN"}
 
 
 def rollout_lines(bench: dict) -> list[str]:
-    peak = bench["machine"]
+    machine = bench["machine"]
     lines = [f"Learned rollout against our FEA, 3D plates, one CPU thread (`results/bench_rollout_vs_fea.json`; "
-             f"machine: bf16 matrix products {peak['bf16_edge_layer_gflop_per_s']:.0f} GFLOP/s at a message-passing "
-             f"layer's shape, {peak['bf16_square_gflop_per_s']:.0f} at 2048³, fp32 {peak['fp32_square_gflop_per_s']:.0f}, "
+             f"machine: bf16 matrix products {machine['bf16_edge_layer_gflop_per_s']:.0f} GFLOP/s at a message-passing "
+             f"layer's shape, {machine['bf16_square_gflop_per_s']:.0f} at 2048³, fp32 {machine['fp32_square_gflop_per_s']:.0f}, "
              "measured in the same run). × FEA: FEA s/step over learned s/step; bound: the step's FLOPs at the bf16 "
              "rate, the most any implementation of the model reaches here:", "",
              "| vertices | FEA s/step | model | first version × FEA | compiled bf16 × FEA | bound × FEA | "
@@ -28,12 +28,11 @@ def rollout_lines(bench: dict) -> list[str]:
                          f"{r['bound_speedup_vs_fea']:.2f} | {r['compiled']['achieved_gflop_per_s']:.0f} | "
                          f"{r['compiled']['us_per_vertex']:.0f} |")
     # the engine issue's targets: >= 3x the FEA at ~4k vertices, >= 5x at ~20k (the rows nearest them)
-    rate = peak["bf16_edge_layer_gflop_per_s"]
+    rate = machine["bf16_edge_layer_gflop_per_s"]
+    lines.append("")
     for target, vertices in ((3, 4000), (5, 20000)):
         row = min(bench["rows"], key=lambda r: abs(r["vertices"] - vertices))
         need = {label: target / row["models"][name]["bound_speedup_vs_fea"] for name, label in MODELS.items()}
-        if target == 3:
-            lines.append("")
         lines.append(f"- ≥ {target}× the FEA at {row['vertices']:,} vertices needs the whole step at "
                      + ", ".join(f"{100 * v:.0f}% ({label})" for label, v in need.items())
                      + " of the bf16 rate (over 100%: beyond any implementation of the model on this machine)")

@@ -30,6 +30,7 @@ our solver's dependencies rolls out the trajectories prepared on a CPU machine
 Usage: python benchmarks/rollout_vs_fea.py [--sizes 1700 4800 17000 31000] [--device cpu|cuda] [--no-compile]
        [--cache DIR [--prepare]]"""
 import argparse
+import contextlib
 import json
 import platform
 import sys
@@ -57,13 +58,11 @@ MODELS = ("sgunet_deforming_plate", "mgn_deforming_plate")
 
 
 def timed_rollout(sim, traj, topo, radius, steps, device, first_version=False):
-    if first_version:
-        with first_version_blocks():
-            return timed_rollout(sim, traj, topo, radius, steps, device)
     if device.type == "cuda":
         torch.cuda.synchronize()
     t0 = time.perf_counter()
-    rollout(sim, traj, topo, radius, steps)
+    with first_version_blocks() if first_version else contextlib.nullcontext():
+        rollout(sim, traj, topo, radius, steps)
     if device.type == "cuda":
         torch.cuda.synchronize()
     return (time.perf_counter() - t0) / steps

@@ -1,8 +1,8 @@
 """Training steps/s (forward + backward + Adam) of the first version's path (fp32, its Graph-Net
 block: ``first_version.py``, per-tensor Adam) against today's block (and fused Adam, as in
 ``sgunet train``) in fp32, the bf16-autocast path and bf16 + ``torch.compile`` (``train.compile:
-true``; compile time reported, not counted per step), measured in the same run, with the achieved GFLOP/s of each (``torch.utils.flop_counter``, counted on the
-eager model) next to the machine's matrix-product rate measured in the same run (``peak.py``):
+true``; compile time reported, not counted per step), measured in the same run, with the achieved
+GFLOP/s of each (``torch.utils.flop_counter``, counted on the eager model) next to the machine's matrix-product rate measured in the same run (``peak.py``):
 2D deformable-plate configs at batch 16, 3D deforming-plate configs at batch 2. Prints JSON.
 
 ``--cache DIR`` keeps the generated training samples in ``DIR/<scenario>`` (generated where
@@ -12,6 +12,7 @@ missing), so a GPU machine without gmsh uses samples prepared on a CPU machine
 Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640] [--no-compile]
        [--cache DIR [--prepare]]"""
 import argparse
+import contextlib
 import json
 import sys
 import tempfile
@@ -42,15 +43,17 @@ def step_fn(sim, opt, batch):
     return step
 
 
-def measure(cfg, batch, precision, repeats, device, compiled=False, first_version=False, old_adam=False):
-    if first_version:
-        with first_version_blocks():
-            return measure(cfg, batch, precision, repeats, device, old_adam=True)
+def measure(cfg, batch, precision, repeats, device, compiled=False, first_version=False):
     torch.manual_seed(0)
     sim = LearnedSimulator(cfg["model"], precision=precision).to(device)
     # the first version's Adam looped over the parameters; today's training runs' is fused
-    opt = torch.optim.Adam(sim.parameters(), 1e-4) if old_adam else adam(sim.parameters(), 1e-4, device)
+    opt = torch.optim.Adam(sim.parameters(), 1e-4) if first_version else adam(sim.parameters(), 1e-4, device)
     step = step_fn(sim, opt, batch)
+    with first_version_blocks() if first_version else contextlib.nullcontext():
+        return _timed(sim, step, repeats, device, compiled)
+
+
+def _timed(sim, step, repeats, device, compiled):
     with FlopCounterMode(display=False) as counter:
         step()
     compile_s = None
