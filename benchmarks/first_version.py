@@ -1,13 +1,19 @@
-"""The first version's Graph-Net block (commit feddb18), for benchmarks that measure the first
-version's path against today's in one run. It gathered node projections to edges by advanced
-indexing, ``x[index]``, whose backward is ``index_put_``; today's block uses ``index_select``,
-whose backward is ``index_add_`` (same numbers, see ``tests/test_models.py``)."""
+"""The first version's Graph-Net block (commit feddb18) and rollout loop, for benchmarks that
+measure the first version's path against today's in one run. The block gathered node
+projections to edges by advanced indexing, ``x[index]``, whose backward is ``index_put_``; today's
+block uses ``index_select``, whose backward is ``index_add_`` (same numbers, see
+``tests/test_models.py``). The loop built every step's whole graph on the host in NumPy
+(``advance``: ``build_sample`` + ``collate``, then a copy to the device); today's rollout builds
+the static part once and each step's batch on the device (``graph/rollout_graph.py``; same
+numbers, see ``tests/test_accuracy.py``)."""
 import contextlib
 
+import numpy as np
 import torch
 from torch import nn
 
 from sgunet.models.layers import GraphNetBlock, scatter_sum
+from sgunet.train.rollout import advance
 
 
 def _first_version_forward(self, x_src, x_tgt, edge_index, e):
@@ -32,3 +38,14 @@ def first_version_blocks():
         yield
     finally:
         GraphNetBlock.forward = today
+
+
+def first_version_rollout(sim, traj: dict, topo, radius: float, steps: int) -> np.ndarray:
+    """The first ``steps`` steps of a rollout the first version's way: the whole graph of every
+    step built on the host (positions [steps + 1, N, d])."""
+    world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
+    frames = [world[0]]
+    for t in range(steps):
+        (x,) = advance(sim, [topo], [mesh_pos], [frames[-1]], [world[t + 1]], radius)
+        frames.append(x)
+    return np.stack(frames)

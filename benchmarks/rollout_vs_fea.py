@@ -2,23 +2,27 @@
 ~1.4k, 4k, 12k and 20k vertices, for SguNet and MGN (untrained weights: speed only), the first
 version's path and the fast path measured in the same run:
 
-- ``first_version``: fp32, the first version's Graph-Net block (``first_version.py``), contact
-  radius an absolute length (the config's 0.05);
-- ``fast``: bf16 autocast, contact radius in mean edge lengths (``contact_radius_h``, chosen so
-  that the 1.4k mesh gets the same radius), so contact edges grow linearly with the mesh;
+- ``first_version``: fp32, the first version's Graph-Net block and rollout loop (every step's
+  whole graph built on the host, ``first_version.py``), contact radius an absolute length (the
+  config's 0.05);
+- ``fast``: bf16 autocast, the rollout engine (static graph part once, each step's batch built on
+  the device), contact radius in mean edge lengths (``contact_radius_h``, chosen so that the 1.4k
+  mesh gets the same radius), so contact edges grow linearly with the mesh;
 - ``compiled``: ``fast`` plus ``torch.compile`` (``sgunet evaluate --compile``; compiled once per
   model at the first size, dynamic shapes; the compile time is reported, not counted per step).
 
-Every path uses the same graph builder (static rest geometry cached per mesh, contact search per
-pair of bodies). Sizes are the generator's ``target_vertices``; the meshes' actual vertex counts
-are reported (about 0.65-0.85 of the target for these plates).
+Sizes are the generator's ``target_vertices``; the meshes' actual vertex counts are reported (about
+0.65-0.85 of the target for these plates).
 
-Per path: s/step, speed-up over the FEA, µs per vertex and µs per edge (all edge sets of the
-step's graph: the work of a message-passing model follows its edges, and the edges per vertex of
-these tetrahedral plates grow with refinement). Per model and size: the GFLOP of one step
-(``torch.utils.flop_counter``) and the bound it sets: a step cannot take less than its FLOPs at
-the machine's bf16 matrix-product rate (measured in the same run, ``peak.py``), so
-``bound_speedup_vs_fea`` is the most any implementation of this model could reach on this device.
+Per path: s/step, speed-up over the FEA, µs per vertex and µs per edge (all edge sets of the step's
+graph: the work of a message-passing model follows its edges, and the edges per vertex of these
+tetrahedral plates grow with refinement), and ``graph_s_per_step``: of the step, building its batch
+on the device (host path: ``build_sample`` + ``collate`` + the copy; engine:
+``RolloutGraph.batch``), a floor under the step that a GPU does not lower on the host path. Per
+model and size: the GFLOP of one step (``torch.utils.flop_counter``) and the bound it sets: a step
+cannot take less than its FLOPs at the machine's bf16 matrix-product rate (measured in the same run,
+``peak.py``), so ``bound_speedup_vs_fea`` is the most any implementation of this model could reach
+on this device.
 
 The FEA solves the first 10 steps of the 100-step actuator path (``path_fraction`` 0.1). Prints JSON.
 
@@ -30,7 +34,6 @@ our solver's dependencies rolls out the trajectories prepared on a CPU machine
 Usage: python benchmarks/rollout_vs_fea.py [--sizes 1700 4800 17000 31000] [--device cpu|cuda] [--no-compile]
        [--cache DIR [--prepare]]"""
 import argparse
-import contextlib
 import json
 import platform
 import sys
@@ -41,13 +44,14 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from first_version import first_version_blocks
+from first_version import first_version_blocks, first_version_rollout
 from peak import machine_peaks
 
 from sgunet.config import load_config
 from sgunet.fem.scenarios import deforming_plate
 from sgunet.graph.batch import collate
 from sgunet.graph.hetero import build_sample, build_topology
+from sgunet.graph.rollout_graph import RolloutGraph
 from sgunet.mesh import mean_edge_length
 from sgunet.train.device import resolve_device
 from sgunet.train.loop import ratios_of
@@ -61,11 +65,34 @@ def timed_rollout(sim, traj, topo, radius, steps, device, first_version=False):
     if device.type == "cuda":
         torch.cuda.synchronize()
     t0 = time.perf_counter()
-    with first_version_blocks() if first_version else contextlib.nullcontext():
+    if first_version:
+        with first_version_blocks():
+            first_version_rollout(sim, traj, topo, radius, steps)
+    else:
         rollout(sim, traj, topo, radius, steps)
     if device.type == "cuda":
         torch.cuda.synchronize()
     return (time.perf_counter() - t0) / steps
+
+
+def graph_seconds(topo, traj, radius, device, host: bool, repeats: int = 3) -> float:
+    """Wall time (s) of building one step's batch on ``device``, the host path or the engine."""
+    x = traj["world_pos"].astype(np.float64)
+    mesh_pos = traj["mesh_pos"].astype(np.float64)
+    engine = None if host else RolloutGraph([topo], [mesh_pos], [radius], device)
+    xt, xn = (torch.from_numpy(x[s]).to(device) for s in (2, 3))
+    seconds = []
+    for _ in range(repeats + 1):  # the first is a warm-up
+        t0 = time.perf_counter()
+        if host:
+            batch = collate([build_sample(topo, mesh_pos, x[2], x[3], radius)]).to(device)
+        else:
+            batch = engine.batch(xt, xn)
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+        seconds.append(time.perf_counter() - t0)
+    del batch
+    return float(np.mean(seconds[1:]))
 
 
 def fea_trajectory(n: int, steps: int, cache: Path | None) -> dict:
@@ -153,7 +180,7 @@ def main():
                 edges = sum(es.index.shape[1] for es in edge_sets.values())
                 r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device, old),
                            "contact_radius": radius, "contact_edges": int(edge_sets["contact"].index.shape[1]),
-                           "edges": int(edges)}
+                           "edges": int(edges), "graph_s_per_step": graph_seconds(topo, traj, radius, device, old)}
                 r[path]["speedup_vs_fea"] = row["fea_s_per_step"] / r[path]["s_per_step"]
                 r[path]["us_per_vertex"] = 1e6 * r[path]["s_per_step"] / row["vertices"]
                 # tetrahedra per vertex (and so edges per vertex) grow as a thin plate is refined

@@ -115,3 +115,9 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n2e3,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.002, model.node_displacement=false, "model.ratios=[8]"]}
+  # pushforward (one unrolled step without gradient, from step 250) on the best recipe r8n1e3: the
+  # old recipe's pf1 ran only before the batching fix; error growth along the rollout is its target
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3pf,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
+                 train.pushforward=1, train.pushforward_after=250]}

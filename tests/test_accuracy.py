@@ -10,7 +10,7 @@ from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, la
 from sgunet.graph.batch import collate
 from sgunet.train.loop import _lr_lambda, pushforward_batch
 from sgunet.train.metrics import baseline_rmse, trivial_predictions
-from sgunet.train.rollout import advance, rollout
+from sgunet.train.rollout import advance, rollout, rollout_many
 from sgunet.train.simulator import LearnedSimulator
 
 from helpers import small_cfg
@@ -150,6 +150,29 @@ def test_batched_rollouts_equal_single_ones(plate_data, tmp_path):
     for a, b in zip(one["per_trajectory"], many["per_trajectory"]):
         assert a["rmse_all"] == pytest.approx(b["rmse_all"], rel=1e-4)
     assert one["summary"]["rest_rmse_all"]["mean"] == many["summary"]["rest_rmse_all"]["mean"]
+
+
+@pytest.mark.parametrize("history", [False, True])
+def test_rollout_engine_equals_the_step_by_step_host_path(plate_data, history):
+    """``rollout_many`` (static graph part once, positions on the device) gives what building each
+    step's graphs on the host and advancing them (``advance``) gives, for a batch of trajectories
+    of unequal lengths: a trajectory that has ended stays frozen and does not touch the others."""
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=history)
+    torch.manual_seed(1)
+    sim = LearnedSimulator(small_cfg(ratios=[2], history=history))
+    sim(collate([ds[i] for i in range(0, len(ds), 4)]), accumulate=True)
+    trajs, topos = [ds.trajectory(k) for k in range(3)], [ds.topology(k) for k in range(3)]
+    trajs[1] = {**trajs[1], "world_pos": trajs[1]["world_pos"][:5]}
+    preds, _ = rollout_many(sim, trajs, topos, [0.12, 0.1, 0.12])
+    for traj, topo, radius, pred in zip(trajs, topos, [0.12, 0.1, 0.12], preds):
+        world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
+        frames = [world[0]]
+        for t in range(len(world) - 1):
+            (x,) = advance(sim, [topo], [mesh_pos], [frames[-1]], [world[t + 1]], radius,
+                           previous=[frames[-2 if t else -1]] if history else None)
+            frames.append(x)
+        assert pred.shape == (len(world),) + world[0].shape
+        np.testing.assert_allclose(pred, np.stack(frames), rtol=0, atol=1e-9)
 
 
 def test_time_noise_takes_normal_nodes_from_a_nearby_step(plate_data):

@@ -123,3 +123,25 @@ def test_compiled_rollout_matches_eager(plate_data, tmp_path):
     compiled = evaluate_run(tmp_path / "c", plate_data, "test", "last", device="cpu", limit=2, compile=True)
     a, b = eager["summary"]["rmse_all"]["mean"], compiled["summary"]["rmse_all"]["mean"]
     assert abs(a - b) <= 1e-4 * a
+
+
+@cuda
+def test_cuda_rollout_graph_equals_the_cpu_one(plate_data):
+    """On a GPU the rollout engine's batch (contact edges from the device search, pooled levels
+    from ``torch.unique`` there) equals the CPU one (KD-tree contact search)."""
+    import numpy as np
+
+    from sgunet.graph.rollout_graph import RolloutGraph
+
+    ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
+    trajs, topos = [ds.trajectory(k) for k in range(2)], [ds.topology(k) for k in range(2)]
+    mesh_pos = [t["mesh_pos"].astype(np.float64) for t in trajs]
+    x, x_next = (torch.from_numpy(np.concatenate([t["world_pos"][s] for t in trajs]).astype(np.float64)) for s in (5, 6))
+    cpu = RolloutGraph(topos, mesh_pos, [0.12, 0.12], "cpu").batch(x, x_next)
+    gpu = RolloutGraph(topos, mesh_pos, [0.12, 0.12], "cuda").batch(x.cuda(), x_next.cuda()).to("cpu")
+    assert cpu.edge_sets["contact"].index.shape[1] > 0
+    for name, es in cpu.edge_sets.items():
+        assert torch.equal(gpu.edge_sets[name].index, es.index), name
+        torch.testing.assert_close(gpu.edge_sets[name].features, es.features, rtol=0, atol=1e-6)
+    for a, b in zip(gpu.levels, cpu.levels):
+        assert torch.equal(a.edge_map, b.edge_map) and torch.equal(a.coarse_edge_index, b.coarse_edge_index)

@@ -117,3 +117,62 @@ def test_batch_of_graphs_gives_each_graph_its_own_prediction(plate_data):
         together = sim.predict_delta(collate(samples))
         alone = torch.cat([sim.predict_delta(collate([s])) for s in samples])
     torch.testing.assert_close(together, alone, rtol=1e-5, atol=1e-7)
+
+
+def test_contact_edges_torch_match_the_kd_tree_search():
+    """The device search (bounding-box broad phase, blocked distances) finds the KD-trees' edges
+    in the same order; with blocks of a few rows too, and with no candidate pair at all."""
+    import torch
+
+    from sgunet.graph import rollout_graph
+
+    rng = np.random.default_rng(5)
+    pos, body = rng.uniform(size=(400, 3)), rng.integers(0, 3, 400)
+    expected = contact_edges(pos, body, radius=0.1)
+    assert expected.shape[1] > 100
+    got = rollout_graph.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
+    np.testing.assert_array_equal(got.numpy(), expected)
+    block = rollout_graph.CONTACT_BLOCK
+    try:
+        rollout_graph.CONTACT_BLOCK = 50
+        got = rollout_graph.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
+    finally:
+        rollout_graph.CONTACT_BLOCK = block
+    np.testing.assert_array_equal(got.numpy(), expected)
+    apart = np.concatenate([pos[:200], pos[200:] + 5.0])
+    two = np.repeat([0, 1], 200)
+    assert rollout_graph.contact_edges_torch(torch.from_numpy(apart), torch.from_numpy(two), 0.1).shape == (2, 0)
+
+
+@pytest.mark.parametrize("history", [False, True])
+def test_rollout_graph_batch_equals_collated_samples(plate_data, history):
+    """The rollout engine's per-step batch of three graphs (two pooling stages, contact edges) is
+    exactly ``collate`` of ``build_sample`` per graph: every feature, index, map and mask."""
+    import torch
+
+    from sgunet.graph.batch import collate
+    from sgunet.graph.rollout_graph import RolloutGraph
+    from sgunet.train.dataset import TrajectoryDataset
+
+    ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
+    trajs, topos = [ds.trajectory(k) for k in range(3)], [ds.topology(k) for k in range(3)]
+    mesh_pos = [t["mesh_pos"].astype(np.float64) for t in trajs]
+    graph = RolloutGraph(topos, mesh_pos, [0.12, 0.1, 0.12], "cpu")
+    t = 4
+    x, x_next, x_prev = ([tr["world_pos"][s].astype(np.float64) for tr in trajs] for s in (t, t + 1, t - 1))
+    expected = collate([build_sample(tp, mp, a, b, r, c if history else None)
+                        for tp, mp, a, b, c, r in zip(topos, mesh_pos, x, x_next, x_prev, [0.12, 0.1, 0.12])])
+    got = graph.batch(*(torch.from_numpy(np.concatenate(v)) for v in (x, x_next)),
+                      torch.from_numpy(np.concatenate(x_prev)) if history else None)
+    assert got.num_graphs == 3 and expected.edge_sets["contact"].index.shape[1] > 0
+    for field in ("x_mesh", "x_elem", "target_mesh", "target_elem", "mask_mesh", "mask_elem"):
+        assert torch.equal(getattr(got, field), getattr(expected, field)), field
+    assert list(got.edge_sets) == list(expected.edge_sets)
+    for name, es in expected.edge_sets.items():
+        assert torch.equal(got.edge_sets[name].index, es.index), name
+        assert torch.equal(got.edge_sets[name].features, es.features), name
+    assert len(got.levels) == len(expected.levels) == 2
+    for a, b in zip(got.levels, expected.levels):
+        assert a.num_coarse == b.num_coarse
+        for field in ("clusters", "edge_map", "coarse_edge_index"):
+            assert torch.equal(getattr(a, field), getattr(b, field)), field

@@ -107,22 +107,32 @@ def element_positions(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return x[cells].mean(axis=1)
 
 
-def contact_edges(elem_pos: np.ndarray, body: np.ndarray, radius: float) -> np.ndarray:
-    """Element pairs of different bodies closer than ``radius``, both directions [2, E] (pairs sorted).
+def near_box(points: np.ndarray, other: np.ndarray, radius: float) -> np.ndarray:
+    """Mask [P] of ``points`` [P, d] inside the bounding box of ``other`` [Q, d] grown by ``radius``:
+    the only candidates for a pair closer than the radius."""
+    return ((points >= other.min(0) - radius) & (points <= other.max(0) + radius)).all(1)
 
-    One KD-tree per body and a dual-tree search per pair of bodies: the cost follows the elements
-    near another body, not the whole mesh."""
+
+def contact_edges(elem_pos: np.ndarray, body: np.ndarray, radius: float) -> np.ndarray:
+    """Element pairs of different bodies at most ``radius`` apart, both directions [2, E] (pairs sorted).
+
+    Per pair of bodies, only the elements inside the other body's bounding box grown by the radius
+    are candidates (:func:`near_box`; a plate has few near its actuator), searched with two KD-trees:
+    the cost follows the elements near another body, not the whole mesh."""
     bodies = np.unique(body)
     if radius <= 0 or len(bodies) < 2:
         return np.zeros((2, 0), np.int64)
     members = [np.flatnonzero(body == b) for b in bodies]
-    trees = [cKDTree(elem_pos[m]) for m in members]
     found = []
     for a in range(len(bodies)):
         for b in range(a + 1, len(bodies)):
-            near = trees[a].sparse_distance_matrix(trees[b], radius, output_type="ndarray")
-            found.append(np.stack([members[a][near["i"]], members[b][near["j"]]], axis=1))
-    pairs = np.sort(np.concatenate(found), axis=1)
+            ia = members[a][near_box(elem_pos[members[a]], elem_pos[members[b]], radius)]
+            if not len(ia):
+                continue
+            ib = members[b][near_box(elem_pos[members[b]], elem_pos[ia], radius)]
+            near = cKDTree(elem_pos[ia]).sparse_distance_matrix(cKDTree(elem_pos[ib]), radius, output_type="ndarray")
+            found.append(np.stack([ia[near["i"]], ib[near["j"]]], axis=1))
+    pairs = np.sort(np.concatenate(found), axis=1) if found else np.zeros((0, 2), np.int64)
     if not len(pairs):
         return np.zeros((2, 0), np.int64)
     pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]

@@ -10,6 +10,7 @@ import torch
 
 from ..graph.batch import collate
 from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_sample
+from ..graph.rollout_graph import RolloutGraph
 from ..mesh import OBSTACLE
 from .metrics import baseline_rmse, rollout_rmse, step_errors
 
@@ -59,26 +60,42 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
                  contact_radius: float | list[float], num_steps: int | None = None, predict_delta: Callable | None = None) -> tuple[list[np.ndarray], float]:
     """Roll several trajectories out together, one batch per step (each until its own end).
 
-    Returns the predicted positions [T_g, N_g, d] of each and the wall time per step of the batch (s).
+    The graphs' static part is built once (:class:`~sgunet.graph.rollout_graph.RolloutGraph`) and
+    the positions stay on the simulator's device; per step only the features, contact edges and
+    pooled levels are rebuilt there. A trajectory that has ended stays frozen in the batch.
+    Returns the predicted positions [T_g, N_g, d] of each and the wall time per step of the batch (s;
+    the static part's set-up, once per trajectory, not counted).
     ``contact_radius``: one radius or one per trajectory; ``predict_delta(batch)`` overrides the
-    simulator (used to check the evaluator with the true Delta x)."""
+    simulator (used to check the evaluator with the true Delta x; without a simulator its batches
+    hold the history columns)."""
     if predict_delta is None:
         simulator.eval()
-    worlds = [t["world_pos"].astype(np.float64) for t in trajs]
-    mesh_pos = [t["mesh_pos"].astype(np.float64) for t in trajs]
+    device = simulator.device if simulator is not None else torch.device("cpu")
+    history = simulator.history if simulator is not None else True  # predict_delta alone: give it everything
     radii = list(contact_radius) if np.ndim(contact_radius) else [contact_radius] * len(trajs)
-    lengths = [len(w) - 1 if num_steps is None else min(num_steps, len(w) - 1) for w in worlds]
-    frames = [[w[0].copy()] for w in worlds]
+    lengths = [len(t["world_pos"]) - 1 if num_steps is None else min(num_steps, len(t["world_pos"]) - 1) for t in trajs]
+    graph = RolloutGraph(topos, [t["mesh_pos"].astype(np.float64) for t in trajs], radii, device)
+    worlds = [torch.from_numpy(t["world_pos"].astype(np.float64)) for t in trajs]
+    ended = torch.cat([torch.full((n,), length, dtype=torch.int64) for n, length in zip(graph.num_mesh, lengths)]).to(device)
+
+    def world_at(t: int) -> torch.Tensor:  # the data's positions at step t, the last ones past an end
+        return torch.cat([w[min(t, len(w) - 1)] for w in worlds]).to(device, non_blocking=True)
+
+    x = world_at(0)
+    frames, previous = [x], x
     t0 = time.perf_counter()
     for t in range(max(lengths)):
-        active = [g for g, n in enumerate(lengths) if t < n]
-        new = advance(simulator, [topos[g] for g in active], [mesh_pos[g] for g in active],
-                      [frames[g][-1] for g in active], [worlds[g][t + 1] for g in active], [radii[g] for g in active],
-                      predict_delta, previous=[frames[g][-2 if t else -1] for g in active])
-        for g, x in zip(active, new):
-            frames[g].append(x)
+        x_next = world_at(t + 1)
+        batch = graph.batch(x, x_next, previous if history else None)
+        delta = predict_delta(batch) if predict_delta is not None else simulator.predict_delta(batch)
+        y = torch.where(graph.kinematic[:, None], x_next, x + delta.to(device, torch.float64))
+        y = torch.where((ended > t)[:, None], y, x)
+        frames.append(y)
+        previous, x = x, y
+    stacked = torch.stack(frames).cpu().numpy()  # waits for the device
     wall = (time.perf_counter() - t0) / max(max(lengths), 1)
-    return [np.stack(f) for f in frames], wall
+    bounds = np.concatenate([[0], np.cumsum(graph.num_mesh)])
+    return [stacked[: n + 1, lo:hi] for n, lo, hi in zip(lengths, bounds[:-1], bounds[1:])], wall
 
 
 def rollout(simulator: LearnedSimulator | None, traj: dict, topo: MeshTopology, contact_radius: float,
