@@ -18,11 +18,11 @@ done
 out="${OUT:-results}/gpu"
 mkdir -p "$out"
 if [ "$device" = cpu ]; then
-  card="cpu (dry run)"; sizes="4800"; train_steps=20; repeats=2; limit=600
+  card="cpu (dry run)"; sizes="4800"; train_steps=20; repeats=2; limit=600; workers=1
   export OMP_NUM_THREADS=1  # a CPU shared with other jobs: more threads than free cores stall torch (DDP most)
 else
   python3 -c "import torch, sys; sys.exit(0 if torch.cuda.is_available() else 'gpu_check: torch sees no CUDA device')"
-  card=$(python3 -c "import torch; print(torch.cuda.get_device_name(0))"); sizes="4800 31000"; train_steps=1500; repeats=10; limit=150
+  card=$(python3 -c "import torch; print(torch.cuda.get_device_name(0))"); sizes="4800 31000"; train_steps=1500; repeats=10; limit=150; workers=4
 fi
 echo "gpu_check on: $card (torch $(python3 -c 'import torch; print(torch.__version__)'))"
 SGUNET_TEST_PLATES="$prep/test_plates" timeout $limit python3 -m pytest -q -p no:cacheprovider tests/test_device.py -k cuda \
@@ -33,11 +33,12 @@ timeout $limit python3 benchmarks/rollout_vs_fea.py --device "$device" --sizes $
   --cache "$prep/plates3d" > "$out/rollout_vs_fea.json"
 runs=$(mktemp -d)
 timeout $limit python3 -m sgunet train sgunet_deformable_plate --data "$prep/plate2d" --out "$runs/run" --steps $train_steps \
-  --device "$device" train.batch_size=16 train.valid_every=500 train.valid_trajectories=4 >/dev/null
+  --device "$device" train.batch_size=16 train.valid_every=500 train.valid_trajectories=4 train.loader_workers=$workers >/dev/null
 python3 - "$card" "$runs/run/summary.json" > "$out/train_run.json" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[2]))
-print(json.dumps({"card": sys.argv[1], "steps": s["steps"], "wall_time_s": s["wall_time_s"],
+print(json.dumps({"card": sys.argv[1], "loader_workers": s["config"]["train"]["loader_workers"],
+                  "steps": s["steps"], "wall_time_s": s["wall_time_s"],
                   "steps_per_s": s["steps"] / s["wall_time_s"], "best_valid_rmse": s["best_valid_rmse"]}, indent=2))
 PY
 # DDP on one device must train exactly like no DDP: same seed, same batches, same loss

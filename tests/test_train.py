@@ -231,3 +231,18 @@ def test_a_time_budget_must_be_positive():
 
     with pytest.raises(ValueError, match="train.minutes"):
         TrainingClock(0)
+
+
+def test_loader_workers_give_the_same_training(plate_data, tmp_path):
+    """Batches built ahead by worker processes (``train.loader_workers``) are the batches this
+    process builds: the same losses, step for step, and the same weights."""
+    c = cfg()
+    c["train"] = {**c["train"], "log_every": 1}
+    train(c, plate_data, tmp_path / "here", steps=6, seed=4, progress=False)
+    c["train"]["loader_workers"] = 2
+    train(c, plate_data, tmp_path / "workers", steps=6, seed=4, progress=False)
+    here, ahead = (torch.load(tmp_path / r / "last.pt", weights_only=True)["model"] for r in ("here", "workers"))
+    assert all(torch.equal(here[k], ahead[k]) for k in here)
+    losses = [[row.split(",")[1] for row in (tmp_path / r / "log.csv").read_text().splitlines()[1:] if row.split(",")[1]]
+              for r in ("here", "workers")]
+    assert len(losses[0]) == 6 and losses[0] == losses[1]

@@ -132,6 +132,19 @@ def _lr_lambda(cfg_train: dict, total_steps: int, clock: TrainingClock | None = 
     return factor
 
 
+def training_batches(dataset: TrajectoryDataset, sampler: StepBatchSampler, workers: int,
+                     device: torch.device) -> Iterator[tuple[list | None, GraphBatch | None]]:
+    """``(items, None)`` per step for this process to build, or with ``workers`` > 0 ``(None,
+    batch)`` built ahead by that many worker processes (a ``DataLoader``; page-locked for a GPU).
+    The same batches either way: a sample depends only on its item (index, noise seed)."""
+    if workers <= 0:
+        yield from ((items, None) for items in sampler)
+        return
+    loader = torch.utils.data.DataLoader(dataset, batch_sampler=sampler, collate_fn=collate, num_workers=workers,
+                                         pin_memory=device.type == "cuda", prefetch_factor=4)
+    yield from ((None, batch) for batch in loader)
+
+
 def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, items: list, unroll: int) -> GraphBatch:
     """A training batch whose inputs are the model's own predictions ("pushforward", Brandstetter
     et al. 2022): each sample (trajectory k, step t) starts from the noisy true state at
@@ -371,13 +384,14 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     step = run.start
     sampler = StepBatchSampler(len(train_set), tc["batch_size"], seed, run.start, steps, rank)
     run.clock.resume_at(run.start_wall_s)  # the budget counts training and validation, not the set-up
-    for items in ([] if run.clock.spent() else sampler):
-        if unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
+    workers = 0 if unroll > 0 else int(tc.get("loader_workers", 0))  # pushforward needs the model: here
+    for items, batch in ([] if run.clock.spent() else training_batches(train_set, sampler, workers, run_device)):
+        if batch is None and unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
             batch = pushforward_batch(run.simulator, train_set, items, unroll)
-        else:
+        elif batch is None:
             batch = collate([train_set[item] for item in items])
         if run_device.type == "cuda":
-            batch = batch.pin_memory().to(run_device, non_blocking=True)
+            batch = (batch if workers else batch.pin_memory()).to(run_device, non_blocking=True)
         runlog.losses.append(run.step(model, batch))
         step += 1
         bar.update(1)
