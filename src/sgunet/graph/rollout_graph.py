@@ -115,9 +115,9 @@ class RolloutGraph:
 
         node_type = np.concatenate([t.node_type for t in topos])
         kinematic = np.isin(node_type, KINEMATIC_TYPES)
-        self.cells = on(np.concatenate([t.cells + o for t, o in zip(topos, mesh_off)]), torch.int64)
-        self.kinematic = on(kinematic)
-        self.mask_elem = on(~kinematic[self.cells.cpu().numpy()].all(axis=1))
+        cells = np.concatenate([t.cells + o for t, o in zip(topos, mesh_off)])
+        self.cells, self.kinematic = on(cells, torch.int64), on(kinematic)
+        self.mask_mesh, self.mask_elem = on(~kinematic), on(~kinematic[cells].all(axis=1))
         self.onehot = on(np.eye(NUM_NODE_TYPES, dtype=np.float32)[node_type])
         self.lame = on(np.concatenate([t.lame for t in topos]), torch.float32)
         self.body = [t.body for t in topos]  # per graph: the KD-tree search runs per graph
@@ -177,4 +177,4 @@ class RolloutGraph:
             x_mesh=torch.cat(mesh_cols, dim=1), x_elem=torch.cat(elem_cols, dim=1),
             edge_sets={k: edge_sets[k] for k in EDGE_SETS}, levels=levels,
             target_mesh=(x_next - x_t).float(), target_elem=(e_next - e_t).float(),
-            mask_mesh=~self.kinematic, mask_elem=self.mask_elem, num_graphs=self.num_graphs)
+            mask_mesh=self.mask_mesh, mask_elem=self.mask_elem, num_graphs=self.num_graphs)
