@@ -45,6 +45,17 @@ def rollout_lines(bench: dict) -> list[str]:
                      f"(max / min), per edge {max(per['edge']) / min(per['edge']):.2f}×; the model's FLOPs per vertex "
                      f"{max(flops) / min(flops):.2f}× (the plates' edges per vertex grow as they are refined)")
     lines.append(f"- the compiled path runs at {100 * min(achieved):.0f}–{100 * max(achieved):.0f}% of the bf16 rate")
+    last = bench["rows"][-1]
+    if all("graph_s_per_step" in m["compiled"] for m in last["models"].values()):
+        graph = {name: m["compiled"]["graph_s_per_step"] / m["compiled"]["s_per_step"] for name, m in last["models"].items()}
+        line = (f"- building each step's graph (the rollout engine, on the model's device) at {last['vertices']:,} "
+                f"vertices: {100 * min(graph.values()):.1f}–{100 * max(graph.values()):.1f}% of the compiled step")
+        host = [m["fast"].get("host_graph_s_per_step") for m in last["models"].values()]
+        if None not in host:
+            engine = [m["fast"]["graph_s_per_step"] for m in last["models"].values()]
+            line += (f"; the first version's host builder at the same radius "
+                     f"{min(h / e for h, e in zip(host, engine)):.1f}–{max(h / e for h, e in zip(host, engine)):.1f}× longer")
+        lines.append(line)
     return lines
 
 

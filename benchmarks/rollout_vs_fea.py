@@ -18,11 +18,11 @@ Per path: s/step, speed-up over the FEA, µs per vertex and µs per edge (all ed
 graph: the work of a message-passing model follows its edges, and the edges per vertex of these
 tetrahedral plates grow with refinement), and ``graph_s_per_step``: of the step, building its batch
 on the device (host path: ``build_sample`` + ``collate`` + the copy; engine:
-``RolloutGraph.batch``), a floor under the step that a GPU does not lower on the host path. Per
-model and size: the GFLOP of one step (``torch.utils.flop_counter``) and the bound it sets: a step
-cannot take less than its FLOPs at the machine's bf16 matrix-product rate (measured in the same run,
-``peak.py``), so ``bound_speedup_vs_fea`` is the most any implementation of this model could reach
-on this device.
+``RolloutGraph.batch``), a floor under the step that a GPU does not lower on the host path; on the
+fast path also ``host_graph_s_per_step``, the host builder on the same graph. Per model and size:
+the GFLOP of one step (``torch.utils.flop_counter``) and the bound it sets: a step cannot take less
+than its FLOPs at the machine's bf16 matrix-product rate (measured in the same run, ``peak.py``), so
+``bound_speedup_vs_fea`` is the most any implementation of this model could reach on this device.
 
 The FEA solves the first 10 steps of the 100-step actuator path (``path_fraction`` 0.1). Prints JSON.
 
@@ -181,6 +181,8 @@ def main():
                 r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device, old),
                            "contact_radius": radius, "contact_edges": int(edge_sets["contact"].index.shape[1]),
                            "edges": int(edges), "graph_s_per_step": graph_seconds(topo, traj, radius, device, old)}
+                if path == "fast":  # the first version's builder on the same graph
+                    r[path]["host_graph_s_per_step"] = graph_seconds(topo, traj, radius, device, True)
                 r[path]["speedup_vs_fea"] = row["fea_s_per_step"] / r[path]["s_per_step"]
                 r[path]["us_per_vertex"] = 1e6 * r[path]["s_per_step"] / row["vertices"]
                 # tetrahedra per vertex (and so edges per vertex) grow as a thin plate is refined
