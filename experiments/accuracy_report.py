@@ -64,7 +64,8 @@ def seed_group_line(name: str, recs: list[dict]) -> str:
 # the recipe choices made on these runs: (chosen row, row it replaced, what changed)
 CHOICES = [("r8", "lr1e3nodisp", "pooling ratio 8 vs Table 1's 2, same recipe"),
            ("r8n1e3", "r8", "input noise 0.001 vs 0.0003, pooling ratio 8"),
-           ("n1e3", "lr1e3nodisp", "input noise 0.001 vs 0.0003, Table 1's pooling ratio 2")]
+           ("n1e3", "lr1e3nodisp", "input noise 0.001 vs 0.0003, Table 1's pooling ratio 2"),
+           ("r8n1e3pf", "r8n1e3", "pushforward (one unrolled step) vs none, on the best recipe")]
 
 
 def score(run: dict, split: str) -> float:
