@@ -33,7 +33,7 @@ timeout $limit python3 benchmarks/rollout_vs_fea.py --device "$device" --sizes $
   --cache "$prep/plates3d" > "$out/rollout_vs_fea.json"
 runs=$(mktemp -d)
 timeout $limit python3 -m sgunet train sgunet_deformable_plate --data "$prep/plate2d" --out "$runs/run" --steps $train_steps \
-  --device "$device" train.batch_size=16 train.valid_every=500 train.valid_trajectories=4 train.loader_workers=$workers >/dev/null
+  --device "$device" train.batch_size=16 train.valid_every=500 train.valid_trajectories=4 train.valid_batch=4 train.loader_workers=$workers >/dev/null
 python3 - "$card" "$runs/run/summary.json" > "$out/train_run.json" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[2]))

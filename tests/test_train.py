@@ -246,3 +246,16 @@ def test_loader_workers_give_the_same_training(plate_data, tmp_path):
     losses = [[row.split(",")[1] for row in (tmp_path / r / "log.csv").read_text().splitlines()[1:] if row.split(",")[1]]
               for r in ("here", "workers")]
     assert len(losses[0]) == 6 and losses[0] == losses[1]
+
+
+def test_batched_validation_equals_one_at_a_time(plate_data):
+    """``train.valid_batch``: rolling the validation trajectories out together gives their RMSE."""
+    from sgunet.train.loop import validate
+
+    c = cfg()
+    ds = TrajectoryDataset(plate_data, "valid", c["model"]["ratios"], c["data"]["contact_radius"], allow_discontinuous=True)
+    torch.manual_seed(0)
+    sim = LearnedSimulator(c["model"])
+    sim(fixed_batch(plate_data, c), accumulate=True)
+    assert len(ds.items) == 2
+    assert validate(sim, ds, 2, batch=2) == pytest.approx(validate(sim, ds, 2), rel=1e-5)

@@ -20,7 +20,7 @@ from .dataset import StepBatchSampler, TrajectoryDataset
 from ..graph.batch import GraphBatch, collate
 from .device import resolve_device
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
-from .rollout import advance, evaluate_trajectory
+from .rollout import advance, rollout_many, score_rollout
 from .simulator import LearnedSimulator
 
 log = logging.getLogger(__name__)
@@ -42,12 +42,18 @@ def dataset_for(cfg: dict, data_dir: str | Path, split: str, **kwargs) -> Trajec
                              contact_radius_h=dc.get("contact_radius_h"), **kwargs)
 
 
-def validate(simulator: LearnedSimulator, dataset: TrajectoryDataset, num_traj: int, num_steps: int | None = None) -> float:
-    """Mean rollout RMSE (all steps) over the first ``num_traj`` trajectories of ``dataset``."""
-    scores = []
-    for k in range(min(num_traj, len(dataset.items))):
-        scores.append(evaluate_trajectory(simulator, dataset.trajectory(k), dataset.topology(k), dataset.radius(k),
-                                          num_steps)["rmse_all"])
+def validate(simulator: LearnedSimulator, dataset: TrajectoryDataset, num_traj: int, num_steps: int | None = None,
+             batch: int = 1) -> float:
+    """Mean rollout RMSE (all steps) over the first ``num_traj`` trajectories of ``dataset``, rolled
+    out ``batch`` at a time (one batched forward per step: far fewer, larger calls on a GPU; the
+    same RMSE to rounding)."""
+    scores, count = [], min(num_traj, len(dataset.items))
+    for start in range(0, count, max(batch, 1)):
+        ks = list(range(start, min(start + max(batch, 1), count)))
+        preds, wall = rollout_many(simulator, [dataset.trajectory(k) for k in ks], [dataset.topology(k) for k in ks],
+                                   [dataset.radius(k) for k in ks], num_steps)
+        scores += [score_rollout(dataset.trajectory(k), dataset.topology(k), pred, wall)["rmse_all"]
+                   for k, pred in zip(ks, preds)]
     return float(np.mean(scores))
 
 
@@ -402,7 +408,8 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
             closing = run.clock.elapsed()
             if step % tc.get("valid_every", 1000) == 0 or last:
                 with run.inference() as simulator:
-                    rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"))
+                    rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"),
+                                    tc.get("valid_batch", 1))
                 run.history.append({"step": step, "valid_rmse": rmse, "wall_s": run.clock.elapsed()})
                 runlog.validation(step, rmse)
                 if rmse < run.best:

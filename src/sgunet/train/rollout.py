@@ -129,10 +129,3 @@ def score_rollout(traj: dict, topo: MeshTopology, pred: np.ndarray, wall: float,
     if keep_prediction:
         out["prediction"] = pred
     return out
-
-
-def evaluate_trajectory(simulator: LearnedSimulator, traj: dict, topo: MeshTopology, contact_radius: float,
-                        num_steps: int | None = None, keep_prediction: bool = False) -> dict:
-    """Roll ``traj`` out and score it (see :func:`score_rollout`)."""
-    pred, wall = rollout(simulator, traj, topo, contact_radius, num_steps)
-    return score_rollout(traj, topo, pred, wall, keep_prediction)
