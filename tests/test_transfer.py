@@ -105,7 +105,7 @@ def test_l2sp_zero_at_init_and_gradient():
     model = build_model(small_cfg("mgn"))
     names = [n for n, _ in model.named_parameters() if "processor" in n]
     reg = L2SP(model, names, strength=0.3)
-    assert float(reg(model)) == 0.0
+    assert float(reg(model).detach()) == 0.0
     assert not any(b.requires_grad for b in reg.buffers())
     with torch.no_grad():
         for n, p in model.named_parameters():
