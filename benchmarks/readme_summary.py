@@ -53,8 +53,10 @@ def rollout_lines(bench: dict) -> list[str]:
         host = [m["fast"].get("host_graph_s_per_step") for m in last["models"].values()]
         if None not in host:
             engine = [m["fast"]["graph_s_per_step"] for m in last["models"].values()]
+            cap = [last["fea_s_per_step"] / h for h in host]
             line += (f"; the first version's host builder at the same radius "
-                     f"{min(h / e for h, e in zip(host, engine)):.1f}–{max(h / e for h, e in zip(host, engine)):.1f}× longer")
+                     f"{min(h / e for h, e in zip(host, engine)):.1f}–{max(h / e for h, e in zip(host, engine)):.1f}× longer, "
+                     f"which alone would hold any device, a GPU too, below {min(cap):.0f}–{max(cap):.0f}× the FEA")
         lines.append(line)
     return lines
 
