@@ -147,7 +147,8 @@ def test_contact_edges_torch_match_the_kd_tree_search():
 @pytest.mark.parametrize("history", [False, True])
 def test_rollout_graph_batch_equals_collated_samples(plate_data, history):
     """The rollout engine's per-step batch of three graphs (two pooling stages, contact edges) is
-    exactly ``collate`` of ``build_sample`` per graph: every feature, index, map and mask."""
+    exactly ``collate`` of ``build_sample`` per graph: every feature, index, map and mask; with
+    the KD-tree contact search (as on a CPU) and with the torch search (as on a GPU)."""
     import torch
 
     from sgunet.graph.batch import collate
@@ -162,6 +163,7 @@ def test_rollout_graph_batch_equals_collated_samples(plate_data, history):
     x, x_next, x_prev = ([tr["world_pos"][s].astype(np.float64) for tr in trajs] for s in (t, t + 1, t - 1))
     expected = collate([build_sample(tp, mp, a, b, r, c if history else None)
                         for tp, mp, a, b, c, r in zip(topos, mesh_pos, x, x_next, x_prev, [0.12, 0.1, 0.12])])
+    graph.search_on_host = not history  # the device search (as on a GPU) on one of the two runs
     got = graph.batch(*(torch.from_numpy(np.concatenate(v)) for v in (x, x_next)),
                       torch.from_numpy(np.concatenate(x_prev)) if history else None)
     assert got.num_graphs == 3 and expected.edge_sets["contact"].index.shape[1] > 0

@@ -120,7 +120,9 @@ class RolloutGraph:
         self.mask_mesh, self.mask_elem = on(~kinematic), on(~kinematic[cells].all(axis=1))
         self.onehot = on(np.eye(NUM_NODE_TYPES, dtype=np.float32)[node_type])
         self.lame = on(np.concatenate([t.lame for t in topos]), torch.float32)
-        self.body = [t.body for t in topos]  # per graph: the KD-tree search runs per graph
+        # contact search per graph: the KD-trees on a CPU, the torch search where the model runs otherwise
+        self.search_on_host = self.device.type == "cpu"
+        self.body = [t.body for t in topos]
         self.body_t = [on(t.body, torch.int64) for t in topos]
         self.mesh_pos = on(np.concatenate(mesh_positions), torch.float64)
         self.elem_pos0 = _element_positions(self.mesh_pos, self.cells)
@@ -145,7 +147,7 @@ class RolloutGraph:
         """Contact edges of every graph at element positions ``elem_pos`` [C, d], batch-indexed [2, E]."""
         parts = []
         for g, (lo, hi) in enumerate(self.elem_ranges):
-            if self.device.type == "cpu":
+            if self.search_on_host:
                 local = torch.from_numpy(contact_edges(elem_pos[lo:hi].numpy(), self.body[g], self.radii[g]))
             else:
                 local = contact_edges_torch(elem_pos[lo:hi], self.body_t[g], self.radii[g])
