@@ -1,6 +1,6 @@
 name: accuracy
 description: >
-  Training recipes against error accumulation (issue 13), SguNet on freshly generated 2D plates
+  Training recipes against error accumulation (issue 13), SguNet (and the MGN baseline, tags mgn*) on freshly generated 2D plates
   with the continuity rule (150 / 20 / 20 trajectories, 50 steps, stored splits, not reshuffled).
   2,000 steps at batch 8 per run; validation rollout RMSE on all 20 validation trajectories every
   250 steps; recipes are compared on validation only, test RMSE is reported for the chosen one.
@@ -16,7 +16,7 @@ overrides: [train.batch_size=8, train.valid_every=250, train.valid_trajectories=
             train.log_every=50, train.lr=3.0e-4, train.lr_final=3.0e-5, train.lr_warmup=0,
             train.lr_schedule=exponential, data.noise_std=0.001, model.node_displacement=true]
 evaluate: [valid, test]
-models: {sgunet: sgunet_deformable_plate}
+models: {sgunet: sgunet_deformable_plate, mgn: mgn_deformable_plate}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: old}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: lr1e3,
@@ -121,3 +121,11 @@ grid:
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
                  train.pushforward=1, train.pushforward_after=250]}
+  # the MGN baseline (Table 1's MGN config) with its input noise of 0.0003 and with SguNet's 0.001
+  # (n1e3): Table 1 compares the two models, so each gets the noise its own validation picks
+  - {models: [mgn], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: mgnn3e4,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.0003, model.node_displacement=false]}
+  - {models: [mgn], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: mgnn1e3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false]}

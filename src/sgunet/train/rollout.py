@@ -76,7 +76,7 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
     lengths = [len(t["world_pos"]) - 1 if num_steps is None else min(num_steps, len(t["world_pos"]) - 1) for t in trajs]
     graph = RolloutGraph(topos, [t["mesh_pos"].astype(np.float64) for t in trajs], radii, device)
     worlds = [torch.from_numpy(t["world_pos"].astype(np.float64)) for t in trajs]
-    ended = torch.cat([torch.full((n,), length, dtype=torch.int64) for n, length in zip(graph.num_mesh, lengths)]).to(device)
+    node_steps = torch.cat([torch.full((n,), length) for n, length in zip(graph.num_mesh, lengths)]).to(device)
 
     def world_at(t: int) -> torch.Tensor:  # the data's positions at step t, the last ones past an end
         return torch.cat([w[min(t, len(w) - 1)] for w in worlds]).to(device, non_blocking=True)
@@ -89,7 +89,7 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
         batch = graph.batch(x, x_next, previous if history else None)
         delta = predict_delta(batch) if predict_delta is not None else simulator.predict_delta(batch)
         y = torch.where(graph.kinematic[:, None], x_next, x + delta.to(device, torch.float64))
-        y = torch.where((ended > t)[:, None], y, x)
+        y = torch.where((node_steps > t)[:, None], y, x)  # each node's trajectory, until its end
         frames.append(y)
         previous, x = x, y
     stacked = torch.stack(frames).cpu().numpy()  # waits for the device
