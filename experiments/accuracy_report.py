@@ -61,11 +61,15 @@ def seed_group_line(name: str, recs: list[dict]) -> str:
             f"× rigid follow {fmt([r['test']['rmse_all']['mean'] / r['test']['follow_rmse_all']['mean'] for r in recs], 3)}×")
 
 
-# the recipe choices made on these runs: (chosen row, row it replaced, what changed)
+# the recipe choices made on these runs: (candidate row, the row it was measured against, what differs)
 CHOICES = [("r8", "lr1e3nodisp", "pooling ratio 8 vs Table 1's 2, same recipe"),
            ("r8n1e3", "r8", "input noise 0.001 vs 0.0003, pooling ratio 8"),
            ("n1e3", "lr1e3nodisp", "input noise 0.001 vs 0.0003, Table 1's pooling ratio 2"),
-           ("r8n1e3pf", "r8n1e3", "pushforward (one unrolled step) vs none, on the best recipe")]
+           ("r8n1e3pf", "r8n1e3", "pushforward (one unrolled step) vs none, on the best recipe"),
+           ("mgnn1e3", "mgnn3e4", "MGN baseline, input noise 0.001 vs 0.0003"),
+           ("n1e3", "mgnn1e3", "SguNet vs MGN, Table 1's 2D configs on the same recipe")]
+# comparisons that chose nothing (the validation p-value is then not "the choice")
+FINDINGS = {("n1e3", "mgnn1e3")}
 
 
 def score(run: dict, split: str) -> float:
@@ -205,7 +209,7 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
     for r in runs:
         by_tag.setdefault(r["tag"], []).append(r)
     base = baselines(spec, "test", 0)
-    lines = [f"2D plate, SguNet, {spec['steps']} steps at batch 8, test split (20 plates), mean ± std over seeds; "
+    lines = [f"2D plate, SguNet (MGN in rows `mgn*`), {spec['steps']} steps at batch 8, test split (20 plates), mean ± std over seeds; "
              "× rest / × rigid follow: the model's mean RMSE over that predictor's on the same trajectories; "
              "@10 / rest: the same over the first 10 steps (rest scores 0 at step 1, see the report):"]
     for tag in [g["tag"] for g in spec["grid"]]:
@@ -222,7 +226,8 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         if len(by_tag.get(new, [])) >= 3 and len(by_tag.get(old, [])) >= 3:
             p = {split: stats.ttest_ind([score(r, split) for r in by_tag[new]], [score(r, split) for r in by_tag[old]],
                                         equal_var=False).pvalue for split in ("valid", "test")}
-            lines.append(f"- {what} (`{new}` vs `{old}`): Welch p = {p['valid']:.3g} on validation (the choice), "
+            choice = "" if (new, old) in FINDINGS else " (the choice)"
+            lines.append(f"- {what} (`{new}` vs `{old}`): Welch p = {p['valid']:.3g} on validation{choice}, "
                          f"{p['test']:.3g} on test")
     for path in long_runs(out):
         rec = json.loads(path.read_text())

@@ -120,6 +120,16 @@ def test_bad_model_config():
         build_model(small_cfg("sgunet", ratios=[0]))
 
 
+def test_table1_2d_rows_train_with_one_recipe():
+    """SguNet and MGN of the 2D plate get the same data and training recipe (input noise 0.001
+    chosen on each model's own validation: results/accuracy, rows n1e3 and mgnn1e3), so Table 1
+    compares the models, not their recipes."""
+    sgunet, mgn = load_config("sgunet_deformable_plate"), load_config("mgn_deformable_plate")
+    assert sgunet["data"] == mgn["data"] and sgunet["data"]["noise_std"] == 0.001
+    assert sgunet["train"] == mgn["train"]
+    assert sgunet["model"]["node_displacement"] == mgn["model"]["node_displacement"] is False
+
+
 def test_pool8_config_differs_from_its_table1_row_only_in_pooling_ratio():
     """``sgunet_deformable_plate_pool8`` is the Table 1 2D row with ratio 8 (same weights); the
     recipe, input noise 0.001 included (results/accuracy, rows r8n1e3 and n1e3), is the same."""

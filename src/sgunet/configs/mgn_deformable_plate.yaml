@@ -6,7 +6,7 @@ paper:
 data:
   scenario: deformable_plate
   contact_radius: 0.12
-  noise_std: 0.0003
+  noise_std: 0.001  # results/accuracy/report.md, row mgnn1e3 against mgnn3e4 (0.0003): chosen on MGN's own validation, 3 seeds
 model:
   type: mgn
   encoder_steps: 2
