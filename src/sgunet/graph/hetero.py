@@ -113,25 +113,30 @@ def near_box(points: np.ndarray, other: np.ndarray, radius: float) -> np.ndarray
     return ((points >= other.min(0) - radius) & (points <= other.max(0) + radius)).all(1)
 
 
+def candidate_sets(elem_pos, members: list, radius: float, inside=near_box):
+    """Per pair of bodies a < b (``members``: each body's element indices), the elements of each
+    inside the other's bounding box grown by ``radius``, the only ones that can be that close:
+    yields ``(ia, ib)``, pairs with no candidate left out. NumPy arrays, or torch tensors with the
+    torch ``inside``."""
+    for a in range(len(members)):
+        for b in range(a + 1, len(members)):
+            ia = members[a][inside(elem_pos[members[a]], elem_pos[members[b]], radius)]
+            if len(ia):
+                yield ia, members[b][inside(elem_pos[members[b]], elem_pos[ia], radius)]
+
+
 def contact_edges(elem_pos: np.ndarray, body: np.ndarray, radius: float) -> np.ndarray:
     """Element pairs of different bodies at most ``radius`` apart, both directions [2, E] (pairs sorted).
 
-    Per pair of bodies, only the elements inside the other body's bounding box grown by the radius
-    are candidates (:func:`near_box`; a plate has few near its actuator), searched with two KD-trees:
-    the cost follows the elements near another body, not the whole mesh."""
+    Only the :func:`candidate_sets` are searched (a plate has few elements near its actuator), with
+    two KD-trees per pair of bodies: the cost follows the elements near another body, not the mesh."""
     bodies = np.unique(body)
     if radius <= 0 or len(bodies) < 2:
         return np.zeros((2, 0), np.int64)
-    members = [np.flatnonzero(body == b) for b in bodies]
     found = []
-    for a in range(len(bodies)):
-        for b in range(a + 1, len(bodies)):
-            ia = members[a][near_box(elem_pos[members[a]], elem_pos[members[b]], radius)]
-            if not len(ia):
-                continue
-            ib = members[b][near_box(elem_pos[members[b]], elem_pos[ia], radius)]
-            near = cKDTree(elem_pos[ia]).sparse_distance_matrix(cKDTree(elem_pos[ib]), radius, output_type="ndarray")
-            found.append(np.stack([ia[near["i"]], ib[near["j"]]], axis=1))
+    for ia, ib in candidate_sets(elem_pos, [np.flatnonzero(body == b) for b in bodies], radius):
+        near = cKDTree(elem_pos[ia]).sparse_distance_matrix(cKDTree(elem_pos[ib]), radius, output_type="ndarray")
+        found.append(np.stack([ia[near["i"]], ib[near["j"]]], axis=1))
     pairs = np.sort(np.concatenate(found), axis=1) if found else np.zeros((0, 2), np.int64)
     if not len(pairs):
         return np.zeros((2, 0), np.int64)

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from .batch import GraphBatch
-from .hetero import KINEMATIC_TYPES, NUM_NODE_TYPES, MeshTopology, contact_edges
+from .hetero import KINEMATIC_TYPES, NUM_NODE_TYPES, MeshTopology, candidate_sets, contact_edges
 from .records import EDGE_SETS, EdgeSet, PooledLevel
 
 # candidate pairs per distance block of the contact search (float64: 128 MiB of distances)
@@ -49,34 +49,27 @@ def _sorted_both_directions(pairs: torch.Tensor, num: int) -> torch.Tensor:
 
 
 def _near_box(points: torch.Tensor, other: torch.Tensor, radius: float) -> torch.Tensor:
-    """:func:`~sgunet.graph.hetero.near_box` in torch."""
+    """:func:`~sgunet.graph.hetero.near_box` in torch (tensors have ``amin``, not NumPy's ``min(0)``)."""
     return ((points >= other.amin(0) - radius) & (points <= other.amax(0) + radius)).all(1)
 
 
 def contact_edges_torch(elem_pos: torch.Tensor, body: torch.Tensor, radius: float) -> torch.Tensor:
     """:func:`~sgunet.graph.hetero.contact_edges` on ``elem_pos``'s device [2, E]: the same
-    bounding-box candidates, then their exact distances (no matrix-product shortcut) in blocks."""
-    num = len(elem_pos)
+    candidate sets, then their exact distances (no matrix-product shortcut) in blocks."""
     bodies = torch.unique(body)
     empty = torch.zeros((2, 0), dtype=torch.int64, device=elem_pos.device)
     if radius <= 0 or len(bodies) < 2:
         return empty
-    members = [torch.nonzero(body == b).flatten() for b in bodies]
     found = []
-    for a in range(len(bodies)):
-        for b in range(a + 1, len(bodies)):
-            ia = members[a][_near_box(elem_pos[members[a]], elem_pos[members[b]], radius)]
-            if not len(ia):
-                continue
-            ib = members[b][_near_box(elem_pos[members[b]], elem_pos[ia], radius)]
-            pa, pb = elem_pos[ia], elem_pos[ib]
-            rows = max(CONTACT_BLOCK // max(len(ib), 1), 1)
-            for start in range(0, len(ia), rows):
-                dist = torch.cdist(pa[start:start + rows], pb, compute_mode="donot_use_mm_for_euclid_dist")
-                near = torch.nonzero(dist <= radius)
-                found.append(torch.stack([ia[start + near[:, 0]], ib[near[:, 1]]], dim=1))
+    for ia, ib in candidate_sets(elem_pos, [torch.nonzero(body == b).flatten() for b in bodies], radius, _near_box):
+        pa, pb = elem_pos[ia], elem_pos[ib]
+        rows = max(CONTACT_BLOCK // max(len(ib), 1), 1)
+        for start in range(0, len(ia), rows):
+            dist = torch.cdist(pa[start:start + rows], pb, compute_mode="donot_use_mm_for_euclid_dist")
+            near = torch.nonzero(dist <= radius)
+            found.append(torch.stack([ia[start + near[:, 0]], ib[near[:, 1]]], dim=1))
     pairs = torch.sort(torch.cat(found), dim=1).values if found else None
-    return _sorted_both_directions(pairs, num) if pairs is not None and len(pairs) else empty
+    return _sorted_both_directions(pairs, len(elem_pos)) if pairs is not None and len(pairs) else empty
 
 
 def coarsen_edges_torch(edge_index: torch.Tensor, clusters: torch.Tensor, num_coarse: int) -> tuple[torch.Tensor, torch.Tensor]:
