@@ -16,8 +16,9 @@ Targets: Delta x = x^{t+1} - x^t of mesh and element nodes.
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -113,7 +114,7 @@ def near_box(points: np.ndarray, other: np.ndarray, radius: float) -> np.ndarray
     return ((points >= other.min(0) - radius) & (points <= other.max(0) + radius)).all(1)
 
 
-def candidate_sets(elem_pos, members: list, radius: float, inside=near_box):
+def candidate_sets(elem_pos: Any, members: list, radius: float, inside: Callable = near_box) -> Iterator[tuple[Any, Any]]:
     """Per pair of bodies a < b (``members``: each body's element indices), the elements of each
     inside the other's bounding box grown by ``radius``, the only ones that can be that close:
     yields ``(ia, ib)``, pairs with no candidate left out. NumPy arrays, or torch tensors with the
