@@ -68,8 +68,10 @@ def contact_edges_torch(elem_pos: torch.Tensor, body: torch.Tensor, radius: floa
             dist = torch.cdist(pa[start:start + rows], pb, compute_mode="donot_use_mm_for_euclid_dist")
             near = torch.nonzero(dist <= radius)
             found.append(torch.stack([ia[start + near[:, 0]], ib[near[:, 1]]], dim=1))
-    pairs = torch.sort(torch.cat(found), dim=1).values if found else None
-    return _sorted_both_directions(pairs, len(elem_pos)) if pairs is not None and len(pairs) else empty
+    if not found:
+        return empty
+    pairs = torch.sort(torch.cat(found), dim=1).values
+    return _sorted_both_directions(pairs, len(elem_pos)) if len(pairs) else empty
 
 
 def coarsen_edges_torch(edge_index: torch.Tensor, clusters: torch.Tensor, num_coarse: int) -> tuple[torch.Tensor, torch.Tensor]:
