@@ -17,9 +17,10 @@ Sizes are the generator's ``target_vertices``; the meshes' actual vertex counts 
 Per path: s/step, speed-up over the FEA, µs per vertex and µs per edge (all edge sets of the step's
 graph: the work of a message-passing model follows its edges, and the edges per vertex of these
 tetrahedral plates grow with refinement), and ``graph_s_per_step``: of the step, building its batch
-on the device (host path: ``build_sample`` + ``collate`` + the copy; engine:
-``RolloutGraph.batch``), a floor under the step that a GPU does not lower on the host path; on the
-fast path also ``host_graph_s_per_step``, the host builder on the same graph. Per model and size:
+on the device (host path: ``first_version_batch`` + the copy; engine: ``GraphBuilder.batch``), a
+floor under the step that a GPU does not lower on the host path; on the fast path also
+``host_graph_s_per_step``, the host builder on the same graph (and a check that both build the
+same batch). Per model and size:
 the GFLOP of one step (``torch.utils.flop_counter``) and the bound it sets: a step cannot take less
 than its FLOPs at the machine's bf16 matrix-product rate (measured in the same run, ``peak.py``), so
 ``bound_speedup_vs_fea`` is the most any implementation of this model could reach on this device.
@@ -44,14 +45,13 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from first_version import first_version_blocks, first_version_rollout
+from first_version import first_version_batch, first_version_blocks, first_version_rollout
 from peak import machine_peaks
 
 from sgunet.config import load_config
 from sgunet.fem.scenarios import deforming_plate
-from sgunet.graph.batch import collate
-from sgunet.graph.hetero import build_sample, build_topology
-from sgunet.graph.rollout_graph import RolloutGraph
+from sgunet.graph.builder import GraphBuilder, build_batch
+from sgunet.graph.hetero import build_topology
 from sgunet.mesh import mean_edge_length
 from sgunet.train.device import resolve_device
 from sgunet.train.loop import ratios_of
@@ -79,13 +79,13 @@ def graph_seconds(topo, traj, radius, device, host: bool, repeats: int = 3) -> f
     """Wall time (s) of building one step's batch on ``device``, the host path or the engine."""
     x = traj["world_pos"].astype(np.float64)
     mesh_pos = traj["mesh_pos"].astype(np.float64)
-    engine = None if host else RolloutGraph([topo], [mesh_pos], [radius], device)
+    engine = None if host else GraphBuilder([topo], [mesh_pos], [radius], device)
     xt, xn = (torch.from_numpy(x[s]).to(device) for s in (2, 3))
     seconds = []
     for _ in range(repeats + 1):  # the first is a warm-up
         t0 = time.perf_counter()
         if host:
-            batch = collate([build_sample(topo, mesh_pos, x[2], x[3], radius)]).to(device)
+            batch = first_version_batch(topo, mesh_pos, x[2], x[3], radius).to(device)
         else:
             batch = engine.batch(xt, xn)
         if device.type == "cuda":
@@ -93,6 +93,20 @@ def graph_seconds(topo, traj, radius, device, host: bool, repeats: int = 3) -> f
         seconds.append(time.perf_counter() - t0)
     del batch
     return float(np.mean(seconds[1:]))
+
+
+def same_batch(topo, x: np.ndarray, radius: float) -> None:
+    """Fails unless the first version's host builder and the engine build the same batch."""
+    host = first_version_batch(topo, x[0], x[2], x[3], radius)
+    engine = build_batch([topo], [x[0]], [x[2]], [x[3]], [radius])
+    for field in ("x_mesh", "x_elem", "target_mesh", "target_elem", "mask_mesh", "mask_elem"):
+        torch.testing.assert_close(getattr(engine, field), getattr(host, field), rtol=0, atol=1e-6, msg=field)
+    for name, es in host.edge_sets.items():
+        assert torch.equal(engine.edge_sets[name].index, es.index), name
+        torch.testing.assert_close(engine.edge_sets[name].features, es.features, rtol=0, atol=1e-6, msg=name)
+    for a, b in zip(engine.levels, host.levels, strict=True):
+        assert a.num_coarse == b.num_coarse and torch.equal(a.edge_map, b.edge_map)
+        assert torch.equal(a.clusters, b.clusters) and torch.equal(a.coarse_edge_index, b.coarse_edge_index)
 
 
 def fea_trajectory(n: int, steps: int, cache: Path | None) -> dict:
@@ -154,10 +168,10 @@ def main():
             if name not in sims:
                 torch.manual_seed(0)
                 sim = LearnedSimulator(cfg["model"])
-                sim(collate([build_sample(topo, x[0], x[1], x[2], absolute)]), accumulate=True)  # sane normalisers
+                sim(build_batch([topo], [x[0]], [x[1]], [x[2]], [absolute]), accumulate=True)  # sane normalisers
                 sims[name] = {"eager": sim.to(device).eval()}
             with torch.no_grad(), FlopCounterMode(display=False) as counter:
-                sims[name]["eager"].predict_delta(collate([build_sample(topo, x[0], x[2], x[3], radius_h * h)]).to(device))
+                sims[name]["eager"].predict_delta(build_batch([topo], [x[0]], [x[2]], [x[3]], [radius_h * h], device=device))
             r = {"gflop_per_step": counter.get_total_flops() / 1e9}
             r["bound_s_per_step"] = r["gflop_per_step"] / peak
             r["bound_speedup_vs_fea"] = row["fea_s_per_step"] / r["bound_s_per_step"]
@@ -176,12 +190,13 @@ def main():
                 old = path == "first_version"
                 timed_rollout(sim, traj, topo, radius, 1, device, old)  # warm-up (and any recompilation)
                 steps = 2 if n >= 10000 else 4
-                edge_sets = build_sample(topo, x[0], x[steps], x[steps + 1], radius).edge_sets
+                edge_sets = build_batch([topo], [x[0]], [x[steps]], [x[steps + 1]], [radius]).edge_sets
                 edges = sum(es.index.shape[1] for es in edge_sets.values())
                 r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device, old),
                            "contact_radius": radius, "contact_edges": int(edge_sets["contact"].index.shape[1]),
                            "edges": int(edges), "graph_s_per_step": graph_seconds(topo, traj, radius, device, old)}
                 if path == "fast":  # the first version's builder on the same graph
+                    same_batch(topo, x, radius)
                     r[path]["host_graph_s_per_step"] = graph_seconds(topo, traj, radius, device, True)
                 r[path]["speedup_vs_fea"] = row["fea_s_per_step"] / r[path]["s_per_step"]
                 r[path]["us_per_vertex"] = 1e6 * r[path]["s_per_step"] / row["vertices"]

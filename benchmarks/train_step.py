@@ -27,7 +27,6 @@ from peak import machine_peaks
 
 from sgunet.config import load_config
 from sgunet.data.generate import generate
-from sgunet.graph.batch import collate
 from sgunet.train.device import resolve_device
 from sgunet.train.loop import adam, dataset_for
 from sgunet.train.simulator import LearnedSimulator
@@ -113,7 +112,7 @@ def main():
         for name in names:
             cfg = load_config(name)
             ds = dataset_for(cfg, data, "train")
-            batch = collate([ds[(i * 2) % len(ds)] for i in range(batch_size)]).to(device)
+            batch = ds[[(i * 2) % len(ds) for i in range(batch_size)]].to(device)
             row = {"config": name, "batch_size": batch_size, "mesh_nodes": int(batch.x_mesh.shape[0]),
                    "first_version": measure(cfg, batch, "fp32", args.repeats, device, first_version=True),
                    "fp32": measure(cfg, batch, "fp32", args.repeats, device),

@@ -11,7 +11,6 @@ import json
 import numpy as np
 from rollout_diagnostic import validation_run  # same folder: the run and data set loading
 
-from sgunet.graph.batch import collate
 from sgunet.mesh import NORMAL, OBSTACLE
 
 BANDS = ((0, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, np.inf))
@@ -28,16 +27,16 @@ def main():
         world, node_type = ds.trajectory(k)["world_pos"].astype(np.float64), ds.topology(k).node_type
         normal = node_type == NORMAL
         for t in range(0, len(world) - 1, 3):
-            sample = ds.sample_at(k, world[t], t)
-            delta = sim.predict_delta(collate([sample])).numpy()
+            sample = ds.batch_at([(k, t)], [world[t]])
+            delta = sim.predict_delta(sample).numpy()
             obstacle = world[t][node_type == OBSTACLE]
             d = np.linalg.norm(world[t][normal][:, None] - obstacle[None], axis=-1).min(axis=1)
-            err.append(np.linalg.norm(delta[normal] - sample.target_mesh[normal], axis=1))
-            target.append(np.linalg.norm(sample.target_mesh[normal], axis=1))
+            err.append(np.linalg.norm(delta[normal] - sample.target_mesh.numpy()[normal], axis=1))
+            target.append(np.linalg.norm(sample.target_mesh.numpy()[normal], axis=1))
             dist.append(d)
             step.append(np.full(len(d), t))
             if t >= 1:
-                repeat_err.append(np.linalg.norm((world[t] - world[t - 1] - sample.target_mesh)[normal], axis=1))
+                repeat_err.append(np.linalg.norm((world[t] - world[t - 1] - sample.target_mesh.numpy())[normal], axis=1))
                 repeat_target.append(target[-1])
     err, target, dist, step = map(np.concatenate, (err, target, dist, step))
     everything = np.ones(len(err), bool)

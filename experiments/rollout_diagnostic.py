@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from sgunet.graph.builder import GraphBuilder
 from sgunet.mesh import NORMAL
 from sgunet.train.evaluate import load_run
 from sgunet.train.loop import dataset_for
-from sgunet.train.rollout import advance, rollout
+from sgunet.train.rollout import learned_step, rollout
 
 
 def validation_run():
@@ -38,8 +39,10 @@ def main():
         world, mesh_pos = traj["world_pos"].astype(float), traj["mesh_pos"].astype(float)
         pred, _ = rollout(sim, traj, topo, ds.radius(k))
         normal = topo.node_type == NORMAL
+        builder = GraphBuilder([topo], [mesh_pos], [ds.radius(k)])
         for t in (5, 25, 45):
-            (x,) = advance(sim, [topo], [mesh_pos], [pred[t]], [world[t + 1]], ds.radius(k), previous=[pred[t - 1]])
+            x = learned_step(sim, builder, torch.from_numpy(pred[t]), torch.from_numpy(world[t + 1]),
+                             torch.from_numpy(pred[t - 1]) if sim.history else None).numpy()
             error = (pred[t] - world[t])[normal].ravel()
             step_error = ((x - pred[t]) - (world[t + 1] - world[t]))[normal].ravel()
             corrected.append(float(-(step_error @ error) / (error @ error + 1e-30)))

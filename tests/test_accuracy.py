@@ -7,10 +7,10 @@ from sgunet.data import generate as generate_mod
 from sgunet.train.dataset import TrajectoryDataset
 from sgunet.fem import scenarios
 from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, largest_step_jump
-from sgunet.graph.batch import collate
+from sgunet.graph.builder import GraphBuilder
 from sgunet.train.loop import _lr_lambda, pushforward_batch
 from sgunet.train.metrics import baseline_rmse, trivial_predictions
-from sgunet.train.rollout import advance, rollout, rollout_many
+from sgunet.train.rollout import learned_step, rollout, rollout_many
 from sgunet.train.simulator import LearnedSimulator
 
 from helpers import small_cfg
@@ -94,12 +94,12 @@ def test_pushforward_inputs_are_the_models_own_step(plate_data):
     sim = LearnedSimulator(small_cfg())
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
     items = [(3, 0), (int(ds.offsets[1]) + 5, 0), (0, 0)]  # (traj 0, t 3), (traj 1, t 5), (traj 0, t 0)
-    plain = collate([ds[i] for i in items])
+    plain = ds[items]
     assert torch.equal(pushforward_batch(sim, ds, items, 0).x_mesh, plain.x_mesh)
     pushed = pushforward_batch(sim, ds, items, 1)
     traj = ds.trajectory(0)
     world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
-    (x3,) = advance(sim, [ds.topology(0)], [mesh_pos], [world[2]], [world[3]], 0.12)
+    x3 = learned_step(sim, GraphBuilder([ds.topology(0)], [mesh_pos], [0.12]), *map(torch.from_numpy, world[2:4])).numpy()
     n0 = ds.topology(0).num_mesh
     # first sample: x^3 predicted from the true x^2; target corrects it to the true x^4
     np.testing.assert_allclose(pushed.target_mesh[:n0].numpy(), world[4] - x3, atol=1e-6)
@@ -155,22 +155,21 @@ def test_batched_rollouts_equal_single_ones(plate_data, tmp_path):
 @pytest.mark.parametrize("history", [False, True])
 def test_rollout_engine_equals_the_step_by_step_host_path(plate_data, history):
     """``rollout_many`` (static graph part once, positions on the device) gives what building each
-    step's graphs on the host and advancing them (``advance``) gives, for a batch of trajectories
+    one trajectory alone, step by step (``learned_step``) gives, for a batch of trajectories
     of unequal lengths: a trajectory that has ended stays frozen and does not touch the others."""
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=history)
     torch.manual_seed(1)
     sim = LearnedSimulator(small_cfg(ratios=[2], history=history))
-    sim(collate([ds[i] for i in range(0, len(ds), 4)]), accumulate=True)
+    sim(ds[list(range(0, len(ds), 4))], accumulate=True)
     trajs, topos = [ds.trajectory(k) for k in range(3)], [ds.topology(k) for k in range(3)]
     trajs[1] = {**trajs[1], "world_pos": trajs[1]["world_pos"][:5]}
     preds, _ = rollout_many(sim, trajs, topos, [0.12, 0.1, 0.12])
     for traj, topo, radius, pred in zip(trajs, topos, [0.12, 0.1, 0.12], preds):
         world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
-        frames = [world[0]]
+        builder, w = GraphBuilder([topo], [mesh_pos], [radius]), torch.from_numpy(world)
+        frames = [w[0]]
         for t in range(len(world) - 1):
-            (x,) = advance(sim, [topo], [mesh_pos], [frames[-1]], [world[t + 1]], radius,
-                           previous=[frames[-2 if t else -1]] if history else None)
-            frames.append(x)
+            frames.append(learned_step(sim, builder, frames[-1], w[t + 1], frames[-2 if t else -1] if history else None))
         assert pred.shape == (len(world),) + world[0].shape
         np.testing.assert_allclose(pred, np.stack(frames), rtol=0, atol=1e-9)
 
@@ -212,7 +211,7 @@ def test_node_displacement_features_can_be_left_out(plate_data):
     cfg = small_cfg(node_displacement=False)
     sim = LearnedSimulator(cfg)
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
-    batch = collate([ds[5], ds[30]])
+    batch = ds[[5, 30]]
     sim(batch, accumulate=True)
     inputs = sim._inputs(batch)
     assert (inputs["x_mesh"][:, 4:6] == 0).all() and (inputs["x_elem"][:, 2:4] == 0).all()
@@ -223,7 +222,7 @@ def test_edge_strain_inputs_are_the_change_of_each_edge(plate_data):
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
     k, t = 1, 6
     traj, topo = ds.trajectory(k), ds.topology(k)
-    batch = collate([ds.sample_at(k, traj["world_pos"][t].astype(np.float64), t)])
+    batch = ds.batch_at([(k, t)], [traj["world_pos"][t].astype(np.float64)])
     sim = LearnedSimulator(small_cfg(edge_strain=True))
     loss = sim(batch, accumulate=True)
     assert torch.isfinite(loss)
@@ -250,7 +249,7 @@ def test_history_features_are_the_last_step_motion(plate_data):
     normal = ds.topology(0).node_type == 0
     np.testing.assert_allclose(noisy.x_mesh[:, :-2], s.x_mesh[:, :-2])
     np.testing.assert_allclose(noisy.target_mesh, s.target_mesh)
-    moved = noisy.x_mesh[:, -2:] - s.x_mesh[:, -2:]
+    moved = (noisy.x_mesh[:, -2:] - s.x_mesh[:, -2:]).numpy()
     assert (moved[~normal] == 0).all() and 0.005 < np.abs(moved[normal]).mean() < 0.02
 
 
@@ -258,13 +257,14 @@ def test_history_simulator_rolls_out_with_its_own_previous_state(plate_data):
     cfg = small_cfg(history=True)
     sim = LearnedSimulator(cfg)
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True)
-    sim(collate([ds[5], ds[30]]), accumulate=True)
+    sim(ds[[5, 30]], accumulate=True)
     traj, topo = ds.trajectory(0), ds.topology(0)
     world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
+    builder, w = GraphBuilder([topo], [mesh_pos], [0.12]), torch.from_numpy(world)
     with pytest.raises(ValueError, match="previous states"):
-        advance(sim, [topo], [mesh_pos], [world[3]], [world[4]], 0.12)
-    (x4,) = advance(sim, [topo], [mesh_pos], [world[3]], [world[4]], 0.12, previous=[world[2]])
-    expected = sim.predict_delta(collate([ds.sample_at(0, world[3], 3)])).numpy()
+        learned_step(sim, builder, w[3], w[4])
+    x4 = learned_step(sim, builder, w[3], w[4], previous=w[2]).numpy()
+    expected = sim.predict_delta(ds.batch_at([(0, 3)], [world[3]])).numpy()
     normal = topo.node_type == 0
     np.testing.assert_allclose((x4 - world[3])[normal], expected[normal], atol=1e-5)
     # a rollout feeds its own last two states back: the history columns are its own last step

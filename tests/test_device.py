@@ -7,7 +7,6 @@ import torch
 
 from sgunet.config import load_config
 from sgunet.train.dataset import TrajectoryDataset
-from sgunet.graph.batch import collate
 from sgunet.train.device import resolve_device
 from sgunet.train.evaluate import evaluate_run, load_run
 from sgunet.train.loop import train
@@ -37,7 +36,7 @@ def test_cuda_without_cuda_is_a_one_line_error(plate_data, tmp_path):
 
 def _fixed_loss(sim, data, c):
     ds = TrajectoryDataset(data, "valid", c["model"]["ratios"], c["data"]["contact_radius"])
-    batch = collate([ds[i] for i in range(0, len(ds), 3)])
+    batch = ds[list(range(0, len(ds), 3))]
     sim.precision = "fp32"
     with torch.no_grad():
         return float(sim(batch.to(sim.device)))
@@ -85,7 +84,7 @@ def test_cuda_bf16_forward_close_to_fp32(plate_data, tmp_path):
     sim.precision = "bf16"
     ds = TrajectoryDataset(plate_data, "valid", c["model"]["ratios"], c["data"]["contact_radius"])
     with torch.no_grad():
-        bf16 = float(sim(collate([ds[i] for i in range(0, len(ds), 3)]).to(sim.device)))
+        bf16 = float(sim(ds[list(range(0, len(ds), 3))].to(sim.device)))
     assert abs(bf16 - fp32) <= 0.05 * fp32
 
 
@@ -126,19 +125,19 @@ def test_compiled_rollout_matches_eager(plate_data, tmp_path):
 
 
 @cuda
-def test_cuda_rollout_graph_equals_the_cpu_one(plate_data):
-    """On a GPU the rollout engine's batch (contact edges from the device search, pooled levels
+def test_cuda_graph_builder_equals_the_cpu_one(plate_data):
+    """On a GPU the graph builder's batch (contact edges from the device search, pooled levels
     from ``torch.unique`` there) equals the CPU one (KD-tree contact search)."""
     import numpy as np
 
-    from sgunet.graph.rollout_graph import RolloutGraph
+    from sgunet.graph.builder import GraphBuilder
 
     ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
     trajs, topos = [ds.trajectory(k) for k in range(2)], [ds.topology(k) for k in range(2)]
     mesh_pos = [t["mesh_pos"].astype(np.float64) for t in trajs]
     x, x_next = (torch.from_numpy(np.concatenate([t["world_pos"][s] for t in trajs]).astype(np.float64)) for s in (5, 6))
-    cpu = RolloutGraph(topos, mesh_pos, [0.12, 0.12], "cpu").batch(x, x_next)
-    gpu = RolloutGraph(topos, mesh_pos, [0.12, 0.12], "cuda").batch(x.cuda(), x_next.cuda()).to("cpu")
+    cpu = GraphBuilder(topos, mesh_pos, [0.12, 0.12], "cpu").batch(x, x_next)
+    gpu = GraphBuilder(topos, mesh_pos, [0.12, 0.12], "cuda").batch(x.cuda(), x_next.cuda()).to("cpu")
     assert cpu.edge_sets["contact"].index.shape[1] > 0
     for name, es in cpu.edge_sets.items():
         assert torch.equal(gpu.edge_sets[name].index, es.index), name

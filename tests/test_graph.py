@@ -2,7 +2,9 @@ import numpy as np
 import pytest
 
 from helpers import two_tets, two_triangles
-from sgunet.graph.hetero import build_sample, build_topology, contact_edges
+from sgunet.graph.builder import build_batch
+from sgunet.graph.hetero import build_topology, contact_edges
+from sgunet.graph.records import EDGE_SETS
 from sgunet.mesh import MeshError
 
 
@@ -19,7 +21,7 @@ def test_two_triangles_every_edge_set_and_feature():
     assert _edge_set(topo.me) == {(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (3, 1)}
     x_t = pos + np.array([[0.0, 0], [0.1, 0], [0, 0], [0, 0]])
     x_next = x_t + np.array([[0.0, 0], [0.0, 0], [0.0, 0.2], [0.05, 0]])
-    s = build_sample(topo, pos, x_t, x_next, contact_radius=0.0)
+    s = build_batch([topo], [pos], [x_t], [x_next], [0.0])
     # mesh node: one-hot(4) | x^t - x^0 | prescribed motion of kinematic nodes (types 1, 3)
     np.testing.assert_allclose(s.x_mesh[1], [0, 0, 0, 1, 0.1, 0, 0, 0])
     np.testing.assert_allclose(s.x_mesh[3], [0, 1, 0, 0, 0, 0, 0.05, 0])
@@ -45,7 +47,7 @@ def test_two_tets_edges_and_features():
     assert len(topo.mm.T) == 2 * 9  # 6 + 6 edges, 3 shared
     assert _edge_set(topo.ee) == {(0, 1), (1, 0)}  # share face (1, 2, 3)
     assert topo.me.shape == (2, 8)
-    s = build_sample(topo, pos, pos, pos, 0.0)
+    s = build_batch([topo], [pos], [pos], [pos], [0.0])
     assert s.x_mesh.shape == (5, 4 + 6) and s.x_elem.shape == (2, 5)
     assert all(es.features.shape[1] == 8 for es in s.edge_sets.values())
     np.testing.assert_allclose(s.edge_sets["ee"].features[0][3], np.linalg.norm(pos[cells[0]].mean(0) - pos[cells[1]].mean(0)),
@@ -71,19 +73,6 @@ def test_contact_edges_match_all_pairs_search():
     assert e.shape[1] == len(expected)  # no duplicates
 
 
-def test_cached_rest_geometry_equals_recomputed(plate_data):
-    """The rest-geometry edge columns cached in the topology are those computed from scratch."""
-    from sgunet.data.storage import TrajectoryStore
-    traj = TrajectoryStore(plate_data).load("train", 0)
-    topo = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"), traj.get("lame"), [2])
-    x, mp = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
-    cached = build_sample(topo, mp, x[3], x[4], 0.1)
-    topo.rest_edge_attr = {}
-    fresh = build_sample(topo, mp, x[3], x[4], 0.1)
-    for name in cached.edge_sets:
-        np.testing.assert_array_equal(cached.edge_sets[name].features, fresh.edge_sets[name].features)
-
-
 @pytest.mark.parametrize("pos,cells,msg", [
     (np.zeros((3, 2)) + [[0, 0], [1, 0], [0, 1]], np.array([[0, 1, 3]]), "indexes vertex 3"),
     (np.array([[0.0, 0], [1, 0], [2, 0]]), np.array([[0, 1, 2]]), "degenerate"),
@@ -101,21 +90,20 @@ def test_batch_of_graphs_gives_each_graph_its_own_prediction(plate_data):
     mixed the coarse edge latents of different graphs in every SguNet batch)."""
     import torch
 
-    from sgunet.graph.batch import collate
     from sgunet.train.dataset import TrajectoryDataset
     from sgunet.train.simulator import LearnedSimulator
 
     from helpers import small_cfg
 
     ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
-    samples = [ds[(int(ds.offsets[k]) + 3, 0)] for k in range(3)]
-    assert all(s.edge_sets["contact"].index.shape[1] > 0 for s in samples)
+    items = [(int(ds.offsets[k]) + 3, 0) for k in range(3)]
+    assert all(ds[i].edge_sets["contact"].index.shape[1] > 0 for i in items)
     torch.manual_seed(0)
     sim = LearnedSimulator(small_cfg(ratios=[2, 2]))
-    sim(collate(samples), accumulate=True)
+    sim(ds[items], accumulate=True)
     with torch.no_grad():
-        together = sim.predict_delta(collate(samples))
-        alone = torch.cat([sim.predict_delta(collate([s])) for s in samples])
+        together = sim.predict_delta(ds[items])
+        alone = torch.cat([sim.predict_delta(ds[i]) for i in items])
     torch.testing.assert_close(together, alone, rtol=1e-5, atol=1e-7)
 
 
@@ -124,57 +112,64 @@ def test_contact_edges_torch_match_the_kd_tree_search():
     in the same order; with blocks of a few rows too, and with no candidate pair at all."""
     import torch
 
-    from sgunet.graph import rollout_graph
+    from sgunet.graph import builder
 
     rng = np.random.default_rng(5)
     pos, body = rng.uniform(size=(400, 3)), rng.integers(0, 3, 400)
     expected = contact_edges(pos, body, radius=0.1)
     assert expected.shape[1] > 100
-    got = rollout_graph.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
+    got = builder.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
     np.testing.assert_array_equal(got.numpy(), expected)
-    block = rollout_graph.CONTACT_BLOCK
+    block = builder.CONTACT_BLOCK
     try:
-        rollout_graph.CONTACT_BLOCK = 50
-        got = rollout_graph.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
+        builder.CONTACT_BLOCK = 50
+        got = builder.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
     finally:
-        rollout_graph.CONTACT_BLOCK = block
+        builder.CONTACT_BLOCK = block
     np.testing.assert_array_equal(got.numpy(), expected)
     apart = np.concatenate([pos[:200], pos[200:] + 5.0])
     two = np.repeat([0, 1], 200)
-    assert rollout_graph.contact_edges_torch(torch.from_numpy(apart), torch.from_numpy(two), 0.1).shape == (2, 0)
+    assert builder.contact_edges_torch(torch.from_numpy(apart), torch.from_numpy(two), 0.1).shape == (2, 0)
 
 
 @pytest.mark.parametrize("history", [False, True])
-def test_rollout_graph_batch_equals_collated_samples(plate_data, history):
-    """The rollout engine's per-step batch of three graphs (two pooling stages, contact edges) is
-    exactly ``collate`` of ``build_sample`` per graph: every feature, index, map and mask; with
-    the KD-tree contact search (as on a CPU) and with the torch search (as on a GPU)."""
+def test_batch_of_graphs_is_each_graph_offset_and_pooled_as_algorithm_1(plate_data, history):
+    """The builder's batch of three graphs (two pooling stages, contact edges) holds each graph's
+    own batch, node indices offset, bitwise: features, targets, masks, edges; its pooled levels are
+    those of the NumPy ``coarsen_edges`` on the batch's element graph (all E-E edges, then all
+    contact edges). With the KD-tree contact search (as on a CPU) and the torch search (as on a GPU)."""
     import torch
 
-    from sgunet.graph.batch import collate
-    from sgunet.graph.rollout_graph import RolloutGraph
+    from sgunet.graph.builder import GraphBuilder
+    from sgunet.graph.pooling import coarsen_edges
     from sgunet.train.dataset import TrajectoryDataset
 
     ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
     trajs, topos = [ds.trajectory(k) for k in range(3)], [ds.topology(k) for k in range(3)]
-    mesh_pos = [t["mesh_pos"].astype(np.float64) for t in trajs]
-    graph = RolloutGraph(topos, mesh_pos, [0.12, 0.1, 0.12], "cpu")
+    mesh_pos, radii = [t["mesh_pos"].astype(np.float64) for t in trajs], [0.12, 0.1, 0.12]
     t = 4
-    x, x_next, x_prev = ([tr["world_pos"][s].astype(np.float64) for tr in trajs] for s in (t, t + 1, t - 1))
-    expected = collate([build_sample(tp, mp, a, b, r, c if history else None)
-                        for tp, mp, a, b, c, r in zip(topos, mesh_pos, x, x_next, x_prev, [0.12, 0.1, 0.12])])
+    x, x_next, x_prev = ([torch.from_numpy(tr["world_pos"][s].astype(np.float64)) for tr in trajs] for s in (t, t + 1, t - 1))
+    graph = GraphBuilder(topos, mesh_pos, radii, "cpu")
     graph.search_on_host = not history  # the device search (as on a GPU) on one of the two runs
-    got = graph.batch(*(torch.from_numpy(np.concatenate(v)) for v in (x, x_next)),
-                      torch.from_numpy(np.concatenate(x_prev)) if history else None)
-    assert got.num_graphs == 3 and expected.edge_sets["contact"].index.shape[1] > 0
+    got = graph.batch(torch.cat(x), torch.cat(x_next), torch.cat(x_prev) if history else None)
+    alone = [GraphBuilder([tp], [mp], [r], "cpu").batch(a, b, c if history else None)
+             for tp, mp, r, a, b, c in zip(topos, mesh_pos, radii, x, x_next, x_prev)]
+    assert got.num_graphs == 3 and all(a.edge_sets["contact"].index.shape[1] > 0 for a in alone)
     for field in ("x_mesh", "x_elem", "target_mesh", "target_elem", "mask_mesh", "mask_elem"):
-        assert torch.equal(getattr(got, field), getattr(expected, field)), field
-    assert list(got.edge_sets) == list(expected.edge_sets)
-    for name, es in expected.edge_sets.items():
-        assert torch.equal(got.edge_sets[name].index, es.index), name
-        assert torch.equal(got.edge_sets[name].features, es.features), name
-    assert len(got.levels) == len(expected.levels) == 2
-    for a, b in zip(got.levels, expected.levels):
-        assert a.num_coarse == b.num_coarse
-        for field in ("clusters", "edge_map", "coarse_edge_index"):
-            assert torch.equal(getattr(a, field), getattr(b, field)), field
+        assert torch.equal(getattr(got, field), torch.cat([getattr(a, field) for a in alone])), field
+    offsets = {"mesh": np.cumsum([0] + [a.num_mesh for a in alone]), "elem": np.cumsum([0] + [a.num_elem for a in alone])}
+    for name, (src, tgt) in EDGE_SETS.items():
+        shifted = torch.cat([a.edge_sets[name].index + torch.tensor([[offsets[src][g]], [offsets[tgt][g]]])
+                             for g, a in enumerate(alone)], dim=1)
+        assert torch.equal(got.edge_sets[name].index, shifted), name
+        assert torch.equal(got.edge_sets[name].features, torch.cat([a.edge_sets[name].features for a in alone])), name
+    edges, size = got.elem_edge_index.numpy(), len(got.x_elem)
+    assert len(got.levels) == 2
+    for level in got.levels:
+        clusters = level.clusters.numpy()
+        assert len(clusters) == size
+        coarse, edge_map = coarsen_edges(edges, clusters)
+        assert level.num_coarse == clusters.max() + 1
+        np.testing.assert_array_equal(level.edge_map.numpy(), edge_map)
+        np.testing.assert_array_equal(level.coarse_edge_index.numpy(), coarse)
+        edges, size = coarse, level.num_coarse

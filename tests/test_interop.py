@@ -1,6 +1,6 @@
 """PyG export of one time step (runs where torch_geometric is installed)."""
-import numpy as np
 import pytest
+import torch
 
 pyg = pytest.importorskip("torch_geometric")
 
@@ -15,10 +15,10 @@ def test_hetero_data_holds_every_node_and_edge_set(plate_data):
     sample = ds[4]
     data = to_hetero_data(sample)
     assert data["mesh"].num_nodes == sample.num_mesh and data["elem"].num_nodes == sample.num_elem
-    np.testing.assert_array_equal(data["mesh"].y.numpy(), sample.target_mesh)
+    assert torch.equal(data["mesh"].y, sample.target_mesh)
     for name, src, tgt in (("mm", "mesh", "mesh"), ("ee", "elem", "elem"), ("contact", "elem", "elem"),
                            ("me", "mesh", "elem"), ("em", "elem", "mesh")):
-        np.testing.assert_array_equal(data[src, name, tgt].edge_index.numpy(), sample.edge_sets[name].index)
+        assert torch.equal(data[src, name, tgt].edge_index, sample.edge_sets[name].index)
         assert data[src, name, tgt].edge_attr.shape == sample.edge_sets[name].features.shape
     data.validate()
     batch = next(iter(DataLoader([data, to_hetero_data(ds[30])], batch_size=2)))

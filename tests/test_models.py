@@ -4,8 +4,8 @@ import torch
 
 from helpers import small_cfg
 from sgunet.config import load_config
-from sgunet.graph.batch import collate
-from sgunet.graph.hetero import build_sample, build_topology
+from sgunet.graph.builder import build_batch
+from sgunet.graph.hetero import build_topology
 from sgunet.models import build_model, parameter_count, receptive_field
 from sgunet.models.heterogeneous import feature_sizes
 from sgunet.models.layers import GraphNetBlock
@@ -22,12 +22,17 @@ def grid_mesh(nx, ny, seed=0):
     return pos, cells, x_t, x_t + 0.01 * rng.standard_normal(pos.shape)
 
 
-def sample_for(pos, cells, x_t, x_next, ratios, node_type=None, hierarchy=None):
+def graph_for(pos, cells, x_t, x_next, ratios, node_type=None, hierarchy=None):
     nt = np.zeros(len(pos), int) if node_type is None else node_type
     topo = build_topology(pos, cells, nt, ratios=ratios)
     if hierarchy is not None:
         topo.hierarchy = hierarchy
-    return topo, build_sample(topo, pos, x_t, x_next, 0.0)
+    return topo, (topo, pos, x_t, x_next)
+
+
+def batch_of(*graphs):
+    """One batch of ``(topology, rest, x^t, x^{t+1})`` graphs, without contact edges."""
+    return build_batch(*([g[i] for g in graphs] for i in range(4)), [0.0] * len(graphs))
 
 
 def normalized_inputs(batch):
@@ -59,15 +64,15 @@ def test_forward_backward_on_batch_of_two_sizes(kind):
     cfg = small_cfg(kind, ratios=[2, 2]) if kind == "sgunet" else small_cfg(kind)
     model = build_model(cfg)
     ratios = cfg.get("ratios", [])
-    samples = [sample_for(*grid_mesh(4, 3), ratios)[1], sample_for(*grid_mesh(6, 5, 1), ratios)[1]]
-    batch = collate(samples)
+    samples = [graph_for(*grid_mesh(4, 3), ratios)[1], graph_for(*grid_mesh(6, 5, 1), ratios)[1]]
+    batch = batch_of(*samples)
     out_mesh, out_elem = model(batch, normalized_inputs(batch))
     assert out_mesh.shape == (12 + 30, 2) and out_elem.shape == (12 + 40, 2)
     (out_mesh.square().mean() + out_elem.square().mean()).backward()
     no_grad = [n for n, p in model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
     assert all(n.startswith("encoder.edge_mlps.contact.") for n in no_grad)  # these graphs have no contact
     # a batch gives the same result as the graphs one by one
-    single, _ = model(collate(samples[:1]), normalized_inputs(collate(samples[:1])))
+    single, _ = model(batch_of(samples[0]), normalized_inputs(batch_of(samples[0])))
     torch.testing.assert_close(out_mesh[:12], single, atol=1e-5, rtol=1e-4)
 
 
@@ -78,16 +83,16 @@ def test_permutation_equivariance(kind):
     model = build_model(cfg).eval()
     pos, cells, x_t, x_next = grid_mesh(5, 4)
     ratios = cfg.get("ratios", [])
-    topo, s = sample_for(pos, cells, x_t, x_next, ratios)
+    topo, s = graph_for(pos, cells, x_t, x_next, ratios)
     rng = np.random.default_rng(1)
     pn, pc = rng.permutation(len(pos)), rng.permutation(len(cells))  # new index k holds old node p[k]
     inv_n = np.argsort(pn)
     cells_p = inv_n[cells[pc]]
     # DFS clusters depend on the numbering; relabel the original ones consistently
     hierarchy = [topo.hierarchy[0][pc]] + topo.hierarchy[1:] if ratios else None
-    _, sp = sample_for(pos[pn], cells_p, x_t[pn], x_next[pn], ratios, hierarchy=hierarchy)
+    _, sp = graph_for(pos[pn], cells_p, x_t[pn], x_next[pn], ratios, hierarchy=hierarchy)
     with torch.no_grad():
-        b, bp = collate([s]), collate([sp])
+        b, bp = batch_of(s), batch_of(sp)
         m, e = model(b, normalized_inputs(b))
         mp, ep = model(bp, normalized_inputs(bp))
     torch.testing.assert_close(mp, m[pn], atol=1e-5, rtol=1e-4)
@@ -108,7 +113,7 @@ def test_configs_reproduce_table1_receptive_fields(name):
 
 def test_feature_sizes_match_graph():
     pos, cells, x_t, x_next = grid_mesh(3, 3)
-    _, s = sample_for(pos, cells, x_t, x_next, [])
+    s = batch_of(graph_for(pos, cells, x_t, x_next, [])[1])
     sizes = feature_sizes(2)
     assert s.x_mesh.shape[1] == sizes["mesh"] and s.x_elem.shape[1] == sizes["elem"]
 

@@ -9,7 +9,6 @@ import torch
 
 from sgunet.config import load_config
 from sgunet.train.dataset import TrajectoryDataset
-from sgunet.graph.batch import collate
 from sgunet.train.checkpoint import CheckpointError, check_compatible, load_checkpoint
 from sgunet.train.evaluate import evaluate_run, load_run
 from sgunet.train.loop import WeightAverage, train
@@ -27,7 +26,7 @@ def cfg(name="sgunet_deformable_plate", extra=()):
 
 def fixed_batch(data, c):
     ds = TrajectoryDataset(data, "train", c["model"].get("ratios", []), c["data"]["contact_radius"])
-    return collate([ds[i] for i in range(0, len(ds), 7)])
+    return ds[list(range(0, len(ds), 7))]
 
 
 @pytest.mark.parametrize("name", ["sgunet_deformable_plate", "mgn_deformable_plate"])

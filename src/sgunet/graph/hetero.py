@@ -1,4 +1,6 @@
-"""The paper's heterogeneous graph of a mesh (section 3.2, appendix B.4), pure NumPy.
+"""The paper's heterogeneous graph of a mesh (section 3.2, appendix B.4): its static part, built
+once per mesh in pure NumPy, and the layout of its time-dependent features (written by
+:class:`sgunet.graph.builder.GraphBuilder`, on any device).
 
 Node sets: mesh nodes V^M (vertices) and element nodes V^E (cells, at the mean of their vertices).
 Edge sets (rows: source, target): ``mm`` (cell edges, both directions), ``ee`` (cells sharing a
@@ -24,8 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..mesh import CLAMPED, OBSTACLE, MeshError, cell_adjacency, cell_edges, validate_mesh
-from .pooling import build_hierarchy, pooled_levels
-from .records import EdgeSet, GraphSample
+from .pooling import build_hierarchy
 
 NUM_NODE_TYPES = 4  # MeshGraphNets codes used here: 0 normal, 1 obstacle/actuator, 3 clamped
 KINEMATIC_TYPES = (OBSTACLE, CLAMPED)
@@ -52,8 +53,6 @@ class MeshTopology:
     ee: np.ndarray  # [2, E_ee]
     me: np.ndarray  # [2, E_me]
     hierarchy: list = field(default_factory=list)  # DFS cluster vector per pooling stage
-    mesh_pos: np.ndarray | None = None  # rest positions [N, d]
-    rest_edge_attr: dict = field(default_factory=dict)  # x_ij^0 | |x_ij^0| of the static edge sets [E, d+1]
 
     @property
     def num_mesh(self) -> int:
@@ -96,16 +95,8 @@ def build_topology(mesh_pos: np.ndarray, cells: np.ndarray, node_type: np.ndarra
     ee = _both_directions(cell_adjacency(cells))
     mm = _both_directions(cell_edges(cells))
     hierarchy = build_hierarchy(ee, c, ratios, body) if len(ratios) else []
-    e_0 = element_positions(points, cells)
-    rest = {"mm": _relative(mm, points, points), "ee": _relative(ee, e_0, e_0),
-            "me": _relative(me, points, e_0), "em": _relative(me[::-1], e_0, points)}
     return MeshTopology(cells=cells, node_type=node_type, body=body, lame=lame, mm=mm, ee=ee, me=me,
-                        hierarchy=hierarchy, mesh_pos=points, rest_edge_attr=rest)
-
-
-def element_positions(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """Element-node positions [C, d]: the mean of each cell's vertices x [N, d]."""
-    return x[cells].mean(axis=1)
+                        hierarchy=hierarchy)
 
 
 def near_box(points: np.ndarray, other: np.ndarray, radius: float) -> np.ndarray:
@@ -145,65 +136,8 @@ def contact_edges(elem_pos: np.ndarray, body: np.ndarray, radius: float) -> np.n
     return _both_directions(pairs)
 
 
-def _relative(edges: np.ndarray, src: np.ndarray, tgt: np.ndarray) -> np.ndarray:
-    """x_ij | |x_ij| with x_ij = x_src - x_tgt, shape [E, d+1] (float32)."""
-    rel = src[edges[0]] - tgt[edges[1]]
-    return np.concatenate([rel, np.sqrt(np.einsum("ij,ij->i", rel, rel))[:, None]], axis=1).astype(np.float32)
-
-
-def edge_features(edges: np.ndarray, src_t: np.ndarray, tgt_t: np.ndarray, src_0: np.ndarray, tgt_0: np.ndarray,
-                  rest: np.ndarray | None = None) -> np.ndarray:
-    """x_ij^0 | |x_ij^0| | x_ij^t | |x_ij^t| with x_ij = x_src - x_tgt, shape [E, 2d+2].
-    ``rest``: the x_ij^0 | |x_ij^0| columns if already known (static edge sets)."""
-    rest = _relative(edges, src_0, tgt_0) if rest is None else rest
-    return np.concatenate([rest, _relative(edges, src_t, tgt_t)], axis=1)
-
-
 def edge_strain(features: "np.ndarray | torch.Tensor", dim: int) -> "np.ndarray | torch.Tensor":
     """x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0| [E, d+1] from edge features laid out as by
-    :func:`edge_features` (NumPy or torch): how much each edge has stretched and turned, the local
+    ``GraphBuilder.batch`` (NumPy or torch): how much each edge has stretched and turned, the local
     deformation that the two positions alone show only as a small difference of large numbers."""
     return features[:, dim + 1:] - features[:, :dim + 1]
-
-
-def build_sample(topo: MeshTopology, mesh_pos: np.ndarray, x_t: np.ndarray, x_next: np.ndarray,
-                 contact_radius: float, x_prev: np.ndarray | None = None) -> GraphSample:
-    """Graph arrays of one time step: features, edge sets, pooled levels, targets and loss masks.
-
-    Args:
-        topo: the mesh's static part; mesh_pos [N, d] rest positions; x_t [N, d] current positions;
-        x_next [N, d] next positions (read at kinematic nodes as their prescribed motion, and for
-        the targets); contact_radius: absolute element-node contact radius;
-        x_prev [N, d]: positions x^{t-1} for the history columns (None: no history columns)."""
-    if topo.mesh_pos is not None and topo.mesh_pos.shape == mesh_pos.shape and np.array_equal(topo.mesh_pos, mesh_pos):
-        rest = topo.rest_edge_attr
-    else:  # a topology built from other rest positions: recompute the rest geometry
-        rest = {}
-    kinematic = np.isin(topo.node_type, KINEMATIC_TYPES)
-    motion = np.where(kinematic[:, None], x_next - x_t, 0.0)
-    onehot = np.eye(NUM_NODE_TYPES, dtype=np.float32)[topo.node_type]
-    e_t, e_0 = element_positions(x_t, topo.cells), element_positions(mesh_pos, topo.cells)
-    e_next = element_positions(x_next, topo.cells)
-    contact = contact_edges(e_t, topo.body, contact_radius)
-    elem_kinematic = kinematic[topo.cells].all(axis=1)
-    em = topo.me[::-1].copy()
-    mesh_cols, elem_cols = [onehot, x_t - mesh_pos, motion], [topo.lame, e_t - e_0]
-    if x_prev is not None:
-        mesh_cols.append(x_t - x_prev)
-        elem_cols.append(e_t - element_positions(x_prev, topo.cells))
-    return GraphSample(
-        x_mesh=np.concatenate(mesh_cols, axis=1).astype(np.float32),
-        x_elem=np.concatenate(elem_cols, axis=1).astype(np.float32),
-        edge_sets={
-            "mm": EdgeSet(topo.mm, edge_features(topo.mm, x_t, x_t, mesh_pos, mesh_pos, rest.get("mm"))),
-            "ee": EdgeSet(topo.ee, edge_features(topo.ee, e_t, e_t, e_0, e_0, rest.get("ee"))),
-            "contact": EdgeSet(contact, edge_features(contact, e_t, e_t, e_0, e_0)),
-            "me": EdgeSet(topo.me, edge_features(topo.me, x_t, e_t, mesh_pos, e_0, rest.get("me"))),
-            "em": EdgeSet(em, edge_features(em, e_t, x_t, e_0, mesh_pos, rest.get("em"))),
-        },
-        levels=pooled_levels(np.concatenate([topo.ee, contact], axis=1), topo.hierarchy),
-        target_mesh=(x_next - x_t).astype(np.float32),
-        target_elem=(e_next - e_t).astype(np.float32),
-        mask_mesh=~kinematic,
-        mask_elem=~elem_kinematic,
-    )

@@ -1,13 +1,13 @@
 """PyTorch Geometric interoperability: one time step as a ``HeteroData`` (optional extra ``pyg``)."""
 from __future__ import annotations
 
-import torch
+from .batch import GraphBatch
+from .records import EDGE_SETS
 
-from .records import EDGE_SETS, GraphSample
 
-
-def to_hetero_data(sample: GraphSample) -> "torch_geometric.data.HeteroData":  # noqa: F821
-    """A graph sample of :func:`sgunet.graph.hetero.build_sample` as a PyG ``HeteroData``.
+def to_hetero_data(batch: GraphBatch) -> "torch_geometric.data.HeteroData":  # noqa: F821
+    """A time step's :class:`~sgunet.graph.batch.GraphBatch` (of one graph or several, on any
+    device) as a PyG ``HeteroData`` on the CPU.
 
     Node types ``mesh`` (x [N, F_M], y = Delta x [N, d], train_mask [N]) and ``elem`` (x [C, F_E],
     y [C, d], train_mask [C]); edge types ``(mesh, mm, mesh)``, ``(elem, ee, elem)``,
@@ -20,11 +20,11 @@ def to_hetero_data(sample: GraphSample) -> "torch_geometric.data.HeteroData":  #
         raise ImportError("to_hetero_data needs PyTorch Geometric: pip install 'sgunet[pyg]'") from exc
     data = HeteroData()
     for node, suffix in (("mesh", "mesh"), ("elem", "elem")):
-        data[node].x = torch.from_numpy(getattr(sample, f"x_{suffix}"))
-        data[node].y = torch.from_numpy(getattr(sample, f"target_{suffix}"))
-        data[node].train_mask = torch.from_numpy(getattr(sample, f"mask_{suffix}"))
+        data[node].x = getattr(batch, f"x_{suffix}").cpu()
+        data[node].y = getattr(batch, f"target_{suffix}").cpu()
+        data[node].train_mask = getattr(batch, f"mask_{suffix}").cpu()
     for name, (src, tgt) in EDGE_SETS.items():
         store = data[src, name, tgt]
-        store.edge_index = torch.from_numpy(sample.edge_sets[name].index.astype("int64"))
-        store.edge_attr = torch.from_numpy(sample.edge_sets[name].features)
+        store.edge_index = batch.edge_sets[name].index.cpu()
+        store.edge_attr = batch.edge_sets[name].features.cpu()
     return data

@@ -12,7 +12,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .records import PooledLevel
 
 
 def _check_ratio(ratio) -> int:
@@ -132,14 +131,3 @@ def build_hierarchy(edge_index: np.ndarray, num_nodes: int, ratios: Sequence[int
         if mat is not None:
             mat = cluster_material(c, mat)
     return levels
-
-
-def pooled_levels(edge_index: np.ndarray, hierarchy: list[np.ndarray]) -> list[PooledLevel]:
-    """For a (possibly time-dependent) level-0 edge list, the coarse edges and edge maps of each stage."""
-    out = []
-    edges = np.asarray(edge_index, np.int64)
-    for clusters in hierarchy:
-        coarse, edge_map = coarsen_edges(edges, clusters)
-        out.append(PooledLevel(clusters, int(clusters.max()) + 1, edge_map, coarse))
-        edges = coarse
-    return out

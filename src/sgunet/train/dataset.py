@@ -11,8 +11,9 @@ import scipy.sparse as sp
 
 from ..data.splits import select_fraction
 from ..data.storage import DataError, TrajectoryStore
-from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_sample, build_topology
-from ..graph.records import GraphSample
+from ..graph.batch import GraphBatch
+from ..graph.builder import build_batch
+from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_topology
 from ..mesh import mean_edge_length
 
 
@@ -21,7 +22,8 @@ def _nbytes(traj: dict) -> int:
 
 
 class TrajectoryDataset(torch.utils.data.Dataset):
-    """Items are ``(sample_index, noise_seed)`` pairs -> :class:`~sgunet.graph.records.GraphSample`.
+    """Items are ``(sample_index, noise_seed)`` pairs, or lists of them (one training batch, as
+    :class:`StepBatchSampler` draws them) -> :class:`~sgunet.graph.batch.GraphBatch`.
 
     Args:
         root: data set folder; split: split name; ratios: pooling ratio per GUnet stage (``[]`` for MGN).
@@ -150,15 +152,19 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         rms = np.sqrt(np.mean(field[normal > 0] ** 2)) if normal.any() else 0.0
         return field * (rng.uniform(0.0, self.smooth_noise_std) / rms) if rms > 0 else field
 
-    def sample_at(self, k: int, x_t: np.ndarray, t: int, x_prev: np.ndarray | None = None) -> GraphSample:
-        """Graph sample of trajectory k from state ``x_t`` [N, d], target x^{t+1} - x_t; with
-        ``history``, ``x_prev`` [N, d] is x^{t-1} (default: the stored one)."""
-        traj = self.trajectory(k)
-        if self.history and x_prev is None:
-            x_prev = self.previous_state(k, t)
-        return build_sample(self.topology(k), traj["mesh_pos"].astype(np.float64), x_t,
-                            traj["world_pos"][t + 1].astype(np.float64), self.radius(k),
-                            x_prev if self.history else None)
+    def batch_at(self, located: list[tuple[int, int]], states: list[np.ndarray],
+                 previous: list[np.ndarray | None] | None = None, device: str | torch.device = "cpu") -> GraphBatch:
+        """One batch of trajectories k at steps t (``located``: ``[(k, t), ...]``) from the states
+        ``x_t`` [N_k, d], target x^{t+1} - x_t; with ``history``, ``previous`` x^{t-1} [N_k, d]
+        (default, or an entry None: the stored one)."""
+        ks = [k for k, _ in located]
+        previous = None if not self.history else [
+            self.previous_state(k, t) if previous is None or previous[n] is None else previous[n]
+            for n, (k, t) in enumerate(located)]
+        return build_batch([self.topology(k) for k in ks],
+                           [self.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks], states,
+                           [self.trajectory(k)["world_pos"][t + 1].astype(np.float64) for k, t in located],
+                           [self.radius(k) for k in ks], previous, device)
 
     def previous_state(self, k: int, t: int, noise_seed: int | None = None) -> np.ndarray | None:
         """The stored x^{t-1} of trajectory k (x^0 at t = 0) for the history inputs (None without
@@ -172,10 +178,12 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             x_prev = x_prev + rng.normal(0.0, self.history_noise_std, x_prev.shape) * normal[:, None]
         return x_prev
 
-    def __getitem__(self, item: int | tuple[int, int]) -> GraphSample:
-        index, noise_seed = item if isinstance(item, tuple) else (item, 0)
-        k, t = self.locate(index)
-        return self.sample_at(k, self.noisy_state(k, t, noise_seed), t, self.previous_state(k, t, noise_seed))
+    def __getitem__(self, items: int | tuple[int, int] | list) -> GraphBatch:
+        """The batch of ``items``: one ``(index, noise_seed)``, a plain index (noise seed 0) or a list of them."""
+        items = [(i, 0) if np.ndim(i) == 0 else tuple(i) for i in (items if isinstance(items, list) else [items])]
+        located = [self.locate(index) for index, _ in items]
+        return self.batch_at(located, [self.noisy_state(k, t, seed) for (k, t), (_, seed) in zip(located, items)],
+                             [self.previous_state(k, t, seed) for (k, t), (_, seed) in zip(located, items)])
 
 
 class StepBatchSampler(torch.utils.data.Sampler):

@@ -17,10 +17,11 @@ import numpy as np
 import torch
 
 from .dataset import StepBatchSampler, TrajectoryDataset
-from ..graph.batch import GraphBatch, collate
+from ..graph.batch import GraphBatch
+from ..graph.builder import GraphBuilder
 from .device import resolve_device
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
-from .rollout import advance, rollout_many, score_rollout
+from .rollout import learned_step, rollout_many, score_rollout
 from .simulator import LearnedSimulator
 
 log = logging.getLogger(__name__)
@@ -138,6 +139,11 @@ def _lr_lambda(cfg_train: dict, total_steps: int, clock: TrainingClock | None = 
     return factor
 
 
+def _built(batch: GraphBatch) -> GraphBatch:
+    """The ``DataLoader``'s collate function: the data set returns whole batches."""
+    return batch
+
+
 def training_batches(dataset: TrajectoryDataset, sampler: StepBatchSampler, workers: int,
                      device: torch.device) -> Iterator[tuple[list | None, GraphBatch | None]]:
     """``(items, None)`` per step for this process to build, or with ``workers`` > 0 ``(None,
@@ -146,8 +152,9 @@ def training_batches(dataset: TrajectoryDataset, sampler: StepBatchSampler, work
     if workers <= 0:
         yield from ((items, None) for items in sampler)
         return
-    loader = torch.utils.data.DataLoader(dataset, batch_sampler=sampler, collate_fn=collate, num_workers=workers,
-                                         pin_memory=device.type == "cuda", prefetch_factor=4)
+    # each item of the sampler is a whole batch's list: the data set builds it as one graph
+    loader = torch.utils.data.DataLoader(dataset, sampler=sampler, batch_size=None, collate_fn=_built,
+                                         num_workers=workers, pin_memory=device.type == "cuda", prefetch_factor=4)
     yield from ((None, batch) for batch in loader)
 
 
@@ -156,25 +163,33 @@ def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, i
     et al. 2022): each sample (trajectory k, step t) starts from the noisy true state at
     t - unroll, is rolled ``unroll`` steps by the model without gradient, and is trained to reach
     the true x^{t+1} from there. The model so learns to correct the errors it makes itself,
-    which i.i.d. input noise alone does not show it."""
+    which i.i.d. input noise alone does not show it. Built on the simulator's device."""
+    device = simulator.device
     located = [dataset.locate(index) for index, _ in items]
+    ks = [k for k, _ in located]
     starts = [max(t - unroll, 0) for _, t in located]
-    states = [dataset.noisy_state(k, t0, seed) for (k, _), t0, (_, seed) in zip(located, starts, items)]
-    previous = [dataset.previous_state(k, t0) for (k, _), t0 in zip(located, starts)]
-    for j in range(unroll):
-        active = [n for n, ((_, t), t0) in enumerate(zip(located, starts)) if t0 + j < t]
-        if not active:
-            break
-        ks = [located[n][0] for n in active]
-        new = advance(simulator, [dataset.topology(k) for k in ks],
-                      [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
-                      [states[n] for n in active],
-                      [dataset.trajectory(k)["world_pos"][starts[n] + j + 1].astype(np.float64)
-                       for k, n in zip(ks, active)], [dataset.radius(k) for k in ks],
-                      previous=[previous[n] for n in active])
-        for n, x in zip(active, new):
-            previous[n], states[n] = states[n], x
-    return collate([dataset.sample_at(k, x, t, xp) for (k, t), x, xp in zip(located, states, previous)])
+    builder = GraphBuilder([dataset.topology(k) for k in ks],
+                           [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
+                           [dataset.radius(k) for k in ks], device)
+
+    def per_node(arrays):  # one [N_k, d] array per sample -> [N, d] float64 on the device
+        return torch.from_numpy(np.concatenate(arrays).astype(np.float64)).to(device)
+
+    def world(steps):  # each sample's stored x at its own step
+        return per_node([dataset.trajectory(k)["world_pos"][s] for k, s in zip(ks, steps)])
+
+    x = per_node([dataset.noisy_state(k, t0, seed) for k, t0, (_, seed) in zip(ks, starts, items)])
+    previous = per_node([dataset.previous_state(k, t0) for k, t0 in zip(ks, starts)]) if dataset.history else None
+    counts = torch.tensor(builder.num_mesh, device=device)
+    for j in range(max(t - t0 for (_, t), t0 in zip(located, starts))):
+        active = torch.repeat_interleave(torch.tensor([t0 + j < t for (_, t), t0 in zip(located, starts)],
+                                                      device=device), counts)
+        y = learned_step(simulator, builder, x, world([min(t0 + j + 1, t) for (_, t), t0 in zip(located, starts)]),
+                         previous, active)
+        if previous is not None:
+            previous = torch.where(active[:, None], x, previous)
+        x = y
+    return builder.batch(x, world([t + 1 for _, t in located]), previous)
 
 
 def _resolved(cfg: dict, steps, seed, fraction: int, precision) -> dict:
@@ -395,8 +410,8 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
         if batch is None and unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
             batch = pushforward_batch(run.simulator, train_set, items, unroll)
         elif batch is None:
-            batch = collate([train_set[item] for item in items])
-        if run_device.type == "cuda":
+            batch = train_set[items]
+        if run_device.type == "cuda" and batch.x_mesh.device.type == "cpu":
             batch = (batch if workers else batch.pin_memory()).to(run_device, non_blocking=True)
         runlog.losses.append(run.step(model, batch))
         step += 1

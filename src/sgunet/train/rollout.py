@@ -8,9 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
-from ..graph.batch import collate
-from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_sample
-from ..graph.rollout_graph import RolloutGraph
+from ..graph.builder import GraphBuilder
+from ..graph.hetero import MeshTopology
 from ..mesh import OBSTACLE
 from .metrics import baseline_rmse, rollout_rmse, step_errors
 
@@ -19,40 +18,25 @@ if TYPE_CHECKING:
 
 
 @torch.no_grad()
-def advance(simulator: LearnedSimulator | None, topos: list[MeshTopology], mesh_positions: list[np.ndarray], states: list[np.ndarray],
-            next_worlds: list[np.ndarray], contact_radius: float | list[float],
-            predict_delta: Callable | None = None, previous: list[np.ndarray] | None = None) -> list[np.ndarray]:
-    """One learned step of several graphs at once (one batch).
+def learned_step(simulator: LearnedSimulator | None, builder: GraphBuilder, x: torch.Tensor, x_next: torch.Tensor,
+                 previous: torch.Tensor | None = None, active: torch.Tensor | None = None,
+                 predict_delta: Callable | None = None) -> torch.Tensor:
+    """One learned step of every graph of ``builder`` (one batch).
 
     Args:
-        topos, mesh_positions [N_g, d]: the graphs; states [N_g, d]: positions x^t;
-        next_worlds [N_g, d]: the data's x^{t+1}, read only at kinematic nodes (prescribed motion).
-        contact_radius: one radius for all graphs or one per graph.
-        predict_delta: ``f(batch) -> Delta x [sum N_g, d]`` instead of the simulator (tests).
-        previous: positions x^{t-1} per graph, for a simulator with ``history`` (required there;
-            with ``predict_delta`` they are used whenever given).
+        x [N, d]: positions x^t; x_next [N, d]: the data's x^{t+1}, read only at kinematic nodes
+        (prescribed motion); previous [N, d]: x^{t-1}, for models with history (float64, on the
+        builder's device); active [N] bool: nodes that move (others keep x^t: a trajectory that
+        has ended); predict_delta: ``f(batch) -> Delta x [N, d]`` instead of the simulator.
     Returns:
-        x^{t+1} per graph [N_g, d], with kinematic nodes set from ``next_worlds``.
+        x^{t+1} [N, d]: x^t + the predicted Delta x, kinematic nodes set from ``x_next``.
     """
-    radii = contact_radius if np.ndim(contact_radius) else [contact_radius] * len(topos)
-    history = simulator.history if simulator is not None else previous is not None
-    if history and previous is None:
+    if simulator is not None and simulator.history and previous is None:
         raise ValueError("a simulator with model.history needs the previous states x^{t-1}")
-    if not history:
-        previous = [None] * len(topos)
-    batch = collate([build_sample(tp, mp, x, xn, r, xp)
-                     for tp, mp, x, xn, r, xp in zip(topos, mesh_positions, states, next_worlds, radii, previous)])
-    if predict_delta is not None:
-        delta = predict_delta(batch)
-    else:
-        delta = simulator.predict_delta(batch.to(simulator.device))
-    out = []
-    for tp, x, xn, d in zip(topos, states, next_worlds, torch.split(delta, [t.num_mesh for t in topos])):
-        y = x + d.detach().cpu().numpy().astype(np.float64)
-        kinematic = np.isin(tp.node_type, KINEMATIC_TYPES)
-        y[kinematic] = xn[kinematic]
-        out.append(y)
-    return out
+    batch = builder.batch(x, x_next, previous)
+    delta = predict_delta(batch) if predict_delta is not None else simulator.predict_delta(batch)
+    y = torch.where(builder.kinematic[:, None], x_next, x + delta.to(x.device, torch.float64))
+    return y if active is None else torch.where(active[:, None], y, x)
 
 
 @torch.no_grad()
@@ -60,7 +44,7 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
                  contact_radius: float | list[float], num_steps: int | None = None, predict_delta: Callable | None = None) -> tuple[list[np.ndarray], float]:
     """Roll several trajectories out together, one batch per step (each until its own end).
 
-    The graphs' static part is built once (:class:`~sgunet.graph.rollout_graph.RolloutGraph`) and
+    The graphs' static part is built once (:class:`~sgunet.graph.builder.GraphBuilder`) and
     the positions stay on the simulator's device; per step only the features, contact edges and
     pooled levels are rebuilt there. A trajectory that has ended stays frozen in the batch.
     Returns the predicted positions [T_g, N_g, d] of each and the wall time per step of the batch (s;
@@ -74,7 +58,7 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
     history = simulator.history if simulator is not None else True  # predict_delta alone: give it everything
     radii = list(contact_radius) if np.ndim(contact_radius) else [contact_radius] * len(trajs)
     lengths = [len(t["world_pos"]) - 1 if num_steps is None else min(num_steps, len(t["world_pos"]) - 1) for t in trajs]
-    graph = RolloutGraph(topos, [t["mesh_pos"].astype(np.float64) for t in trajs], radii, device)
+    graph = GraphBuilder(topos, [t["mesh_pos"].astype(np.float64) for t in trajs], radii, device)
     worlds = [torch.from_numpy(t["world_pos"].astype(np.float64)) for t in trajs]
     node_steps = torch.cat([torch.full((n,), length) for n, length in zip(graph.num_mesh, lengths)]).to(device)
 
@@ -85,11 +69,8 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
     frames, previous = [x], x
     t0 = time.perf_counter()
     for t in range(max(lengths)):
-        x_next = world_at(t + 1)
-        batch = graph.batch(x, x_next, previous if history else None)
-        delta = predict_delta(batch) if predict_delta is not None else simulator.predict_delta(batch)
-        y = torch.where(graph.kinematic[:, None], x_next, x + delta.to(device, torch.float64))
-        y = torch.where((node_steps > t)[:, None], y, x)  # each node's trajectory, until its end
+        y = learned_step(simulator, graph, x, world_at(t + 1), previous if history else None,
+                         node_steps > t, predict_delta)  # each node's trajectory, until its end
         frames.append(y)
         previous, x = x, y
     stacked = torch.stack(frames).cpu().numpy()  # waits for the device

@@ -1,12 +1,11 @@
-"""The graphs of a rollout on its device: the static part of K meshes built once, each step's batch
-from positions that stay on the device.
+"""The graph of a time step, built in torch on any device: the static part of K meshes once, each
+step's batch from positions that stay on that device. The one writer of the feature layout of
+:mod:`sgunet.graph.hetero` (training batches, validation, rollouts and benchmarks all use it).
 
-Per step only what depends on the positions is computed, in torch on the model's device:
-element positions, node and edge features, contact edges and the pooled levels' coarse edges.
-On a GPU a rollout so never leaves the card between steps; the batch equals, edge for edge and
-feature for feature, ``collate([build_sample(...) for each graph])`` (``tests/test_graph.py``).
-Contact search: :func:`~sgunet.graph.hetero.contact_edges` (KD-trees) on a CPU,
-:func:`contact_edges_torch` (the same candidates, blocked exact distances) elsewhere.
+Per step only what depends on the positions is computed: element positions, node and edge
+features, contact edges and the pooled levels' coarse edges. On a GPU a rollout so never leaves
+the card between steps. Contact search: :func:`~sgunet.graph.hetero.contact_edges` (KD-trees) on a
+CPU, :func:`contact_edges_torch` (the same candidates, blocked exact distances) elsewhere.
 """
 from __future__ import annotations
 
@@ -25,8 +24,8 @@ CONTACT_BLOCK = 1 << 24
 STATIC_EDGE_SETS = {"mm": ("mesh", "mesh"), "ee": ("elem", "elem"), "me": ("mesh", "elem"), "em": ("elem", "mesh")}
 
 
-def _relative(index: torch.Tensor, src: torch.Tensor, tgt: torch.Tensor) -> torch.Tensor:
-    """x_ij | |x_ij| with x_ij = x_src - x_tgt [E, d+1] float32 (as ``hetero._relative``)."""
+def relative(index: torch.Tensor, src: torch.Tensor, tgt: torch.Tensor) -> torch.Tensor:
+    """x_ij | |x_ij| with x_ij = x_src - x_tgt [E, d+1] float32, for edges ``index`` [2, E]."""
     rel = src.index_select(0, index[0]) - tgt.index_select(0, index[1])
     squares = rel[:, 0] * rel[:, 0]
     for i in range(1, rel.shape[1]):  # column by column: a reduction over 2-3 columns is slow on a CPU
@@ -34,8 +33,9 @@ def _relative(index: torch.Tensor, src: torch.Tensor, tgt: torch.Tensor) -> torc
     return torch.cat([rel, squares.sqrt()[:, None]], dim=1).float()
 
 
-def _element_positions(x: torch.Tensor, cells: torch.Tensor) -> torch.Tensor:
-    """:func:`~sgunet.graph.hetero.element_positions` [C, d] of x [N, d], one vertex column at a time."""
+def element_positions(x: torch.Tensor, cells: torch.Tensor) -> torch.Tensor:
+    """Element-node positions [C, d]: the mean of each cell's vertices x [N, d], one vertex column
+    at a time (a gather of all columns at once is slower on a CPU)."""
     total = x.index_select(0, cells[:, 0])
     for i in range(1, cells.shape[1]):
         total = total + x.index_select(0, cells[:, i])
@@ -85,13 +85,14 @@ def coarsen_edges_torch(edge_index: torch.Tensor, clusters: torch.Tensor, num_co
     return torch.stack([unique // num_coarse, unique % num_coarse]), edge_map
 
 
-class RolloutGraph:
+class GraphBuilder:
     """K meshes as one disconnected graph on ``device``, ready for :meth:`batch` at every step.
 
     Args:
         topos: each mesh's static part; mesh_positions [N_g, d]: their rest positions;
         contact_radii: each mesh's element-node contact radius; device: where batches are built.
-    Node order is that of :func:`~sgunet.graph.batch.collate`: graph 0's nodes, then graph 1's, ...
+    Node order: graph 0's nodes, then graph 1's, ...; edge sets, pooled clusters and coarse nodes
+    are offset likewise (PyG's ``Batch``), so a batch runs through the models like one graph.
     """
 
     def __init__(self, topos: Sequence[MeshTopology], mesh_positions: Sequence[np.ndarray],
@@ -120,7 +121,7 @@ class RolloutGraph:
         self.body = [t.body for t in topos]
         self.body_t = [on(t.body, torch.int64) for t in topos]
         self.mesh_pos = on(np.concatenate(mesh_positions), torch.float64)
-        self.elem_pos0 = _element_positions(self.mesh_pos, self.cells)
+        self.elem_pos0 = element_positions(self.mesh_pos, self.cells)
         index = {
             "mm": np.concatenate([t.mm + o for t, o in zip(topos, mesh_off)], axis=1),
             "ee": np.concatenate([t.ee + o for t, o in zip(topos, elem_off)], axis=1),
@@ -129,7 +130,7 @@ class RolloutGraph:
         index["em"] = index["me"][::-1]
         self.index = {k: on(v, torch.int64) for k, v in index.items()}
         rest0 = {"mesh": self.mesh_pos, "elem": self.elem_pos0}
-        self.rest = {k: _relative(self.index[k], rest0[s], rest0[t]) for k, (s, t) in STATIC_EDGE_SETS.items()}
+        self.rest = {k: relative(self.index[k], rest0[s], rest0[t]) for k, (s, t) in STATIC_EDGE_SETS.items()}
         self.levels = []  # per stage: (clusters offset per graph, total coarse nodes)
         for stage in range(len(topos[0].hierarchy)):
             per = [t.hierarchy[stage] for t in topos]
@@ -143,28 +144,30 @@ class RolloutGraph:
         parts = []
         for g, (lo, hi) in enumerate(self.elem_ranges):
             if self.search_on_host:
-                local = torch.from_numpy(contact_edges(elem_pos[lo:hi].numpy(), self.body[g], self.radii[g]))
+                local = torch.from_numpy(contact_edges(elem_pos[lo:hi].cpu().numpy(), self.body[g], self.radii[g]))
             else:
                 local = contact_edges_torch(elem_pos[lo:hi], self.body_t[g], self.radii[g])
-            parts.append(local + lo)
+            parts.append(local.to(self.device) + lo)
         return torch.cat(parts, dim=1)
 
     def batch(self, x_t: torch.Tensor, x_next: torch.Tensor, x_prev: torch.Tensor | None = None) -> GraphBatch:
-        """The step's batch: positions x^t, x^{t+1} (read at kinematic nodes and for the targets) and,
-        for models with history, x^{t-1}; all [N, d] float64 on the device."""
-        e_t, e_next = _element_positions(x_t, self.cells), _element_positions(x_next, self.cells)
+        """The step's batch (features laid out as in :mod:`sgunet.graph.hetero`): positions x^t,
+        x^{t+1} (read at kinematic nodes and for the targets) and, for models with history,
+        x^{t-1}; all [N, d] float64 on the device."""
+        e_t, e_next = element_positions(x_t, self.cells), element_positions(x_next, self.cells)
         motion = torch.where(self.kinematic[:, None], x_next - x_t, 0.0)
         mesh_cols, elem_cols = [self.onehot, (x_t - self.mesh_pos).float(), motion.float()], \
             [self.lame, (e_t - self.elem_pos0).float()]
         if x_prev is not None:
             mesh_cols.append((x_t - x_prev).float())
-            elem_cols.append((e_t - _element_positions(x_prev, self.cells)).float())
+            elem_cols.append((e_t - element_positions(x_prev, self.cells)).float())
         now = {"mesh": x_t, "elem": e_t}
-        edge_sets = {k: EdgeSet(self.index[k], torch.cat([self.rest[k], _relative(self.index[k], now[s], now[t])], dim=1))
+        edge_sets = {k: EdgeSet(self.index[k], torch.cat([self.rest[k], relative(self.index[k], now[s], now[t])], dim=1))
                      for k, (s, t) in STATIC_EDGE_SETS.items()}
         contact = self.contact(e_t)
-        edge_sets["contact"] = EdgeSet(contact, torch.cat([_relative(contact, self.elem_pos0, self.elem_pos0),
-                                                           _relative(contact, e_t, e_t)], dim=1))
+        edge_sets["contact"] = EdgeSet(contact, torch.cat([relative(contact, self.elem_pos0, self.elem_pos0),
+                                                           relative(contact, e_t, e_t)], dim=1))
+        # level 0 pools the element graph as the models see it: all E-E edges, then all contact edges
         levels, edges = [], torch.cat([self.index["ee"], contact], dim=1)
         for clusters, num_coarse in self.levels:
             coarse, edge_map = coarsen_edges_torch(edges, clusters, num_coarse)
@@ -175,3 +178,16 @@ class RolloutGraph:
             edge_sets={k: edge_sets[k] for k in EDGE_SETS}, levels=levels,
             target_mesh=(x_next - x_t).float(), target_elem=(e_next - e_t).float(),
             mask_mesh=self.mask_mesh, mask_elem=self.mask_elem, num_graphs=self.num_graphs)
+
+
+def build_batch(topos: Sequence[MeshTopology], mesh_positions: Sequence[np.ndarray], states: Sequence[np.ndarray],
+                next_states: Sequence[np.ndarray], contact_radii: Sequence[float],
+                previous: Sequence[np.ndarray] | None = None, device: str | torch.device = "cpu") -> GraphBatch:
+    """One step's batch of K graphs from NumPy positions (training batches; a rollout keeps its
+    :class:`GraphBuilder` instead): states x^t, next_states x^{t+1} and, for models with history,
+    previous x^{t-1}, each [N_g, d] per graph."""
+    def cat(arrays):
+        return torch.from_numpy(np.concatenate(arrays).astype(np.float64)).to(device)
+
+    builder = GraphBuilder(topos, mesh_positions, contact_radii, device)
+    return builder.batch(cat(states), cat(next_states), None if previous is None else cat(previous))
