@@ -129,3 +129,12 @@ grid:
   - {models: [mgn], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: mgnn1e3,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false]}
+  # noise level drawn per sample (data.noise_draw=uniform) on the best recipe r8n1e3: a model trained
+  # on one level "corrects" noise that a clean input does not have (its RMSE@1 floor, 0.0002 where
+  # the plate is still at rest); up to 0.002 (mean 0.001, r8n1e3's level) and up to 0.003
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8u2e3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.002, data.noise_draw=uniform, model.node_displacement=false, "model.ratios=[8]"]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8u3e3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.003, data.noise_draw=uniform, model.node_displacement=false, "model.ratios=[8]"]}

@@ -174,6 +174,24 @@ def test_rollout_engine_equals_the_step_by_step_host_path(plate_data, history):
         np.testing.assert_allclose(pred, np.stack(frames), rtol=0, atol=1e-9)
 
 
+def test_uniform_noise_draw_spreads_each_samples_noise_level(plate_data):
+    """``noise_draw: uniform``: each sample's noise std is drawn from [0, noise_std] (clean inputs
+    seen too); ``fixed`` keeps one level. Kinematic nodes get no noise either way."""
+    world = TrajectoryStore(plate_data).load("train", 0)["world_pos"][5].astype(np.float64)
+    levels = {}
+    for draw in ("fixed", "uniform"):
+        ds = TrajectoryDataset(plate_data, "train", [], 0.12, noise_std=0.01, noise_draw=draw)
+        normal = ds.topology(0).node_type == 0
+        noise = [ds.noisy_state(0, 5, seed) - world for seed in range(40)]
+        assert all((n[~normal] == 0).all() for n in noise)
+        levels[draw] = np.array([n[normal].std() for n in noise])
+    assert levels["fixed"].mean() == pytest.approx(0.01, rel=0.1) and levels["fixed"].min() > 0.006
+    assert levels["uniform"].mean() == pytest.approx(0.005, rel=0.3)  # the mean of U(0, 0.01)
+    assert levels["uniform"].min() < 0.002 and levels["uniform"].max() > 0.007
+    with pytest.raises(ValueError, match="noise_draw"):
+        TrajectoryDataset(plate_data, "train", [], 0.12, noise_draw="gaussian")
+
+
 def test_time_noise_takes_normal_nodes_from_a_nearby_step(plate_data):
     ds = TrajectoryDataset(plate_data, "train", [], 0.12, time_noise=2)
     world = ds.trajectory(0)["world_pos"].astype(np.float64)

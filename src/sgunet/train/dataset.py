@@ -31,6 +31,9 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             radius in mean rest edge lengths of each mesh instead (contact edges then grow linearly
             with mesh size); noise_std: std of the Gaussian noise added to the
             positions of normal nodes (0 for evaluation).
+        noise_draw: ``fixed`` (every sample's noise has std ``noise_std``) or ``uniform`` (each
+            sample's std drawn from [0, noise_std]): clean and barely noisy inputs are then seen in
+            training too, where a model trained on one noise level corrects noise that is not there.
         time_noise: K > 0 puts the normal nodes of a training input at the stored state of a random
             nearby step t' in [t - K, t + K] (kinematic nodes stay at t) before the Gaussian noise: an
             equilibrium state that lags behind or runs ahead of the obstacle, the kind of smooth, large
@@ -56,7 +59,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
                  contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0,
                  smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16, history: bool = False,
-                 history_noise_std: float = 0.0):
+                 history_noise_std: float = 0.0, noise_draw: str = "fixed"):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -65,6 +68,9 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         keep = select_fraction(len(items), fraction, seed)
         self.items = [(str(items[i][0]), int(items[i][1])) for i in keep]
         self.ratios, self.contact_radius, self.noise_std = list(ratios), contact_radius, noise_std
+        if noise_draw not in ("fixed", "uniform"):
+            raise ValueError(f"noise_draw must be 'fixed' or 'uniform', got {noise_draw!r}")
+        self.noise_draw = noise_draw
         self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
         self.time_noise, self.history, self.history_noise_std = int(time_noise), bool(history), float(history_noise_std)
         self.smooth_noise_std, self.smooth_noise_hops = float(smooth_noise_std), int(smooth_noise_hops)
@@ -128,7 +134,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             other = int(np.clip(t + rng.integers(-self.time_noise, self.time_noise + 1), 0, len(world) - 1))
             x_t[normal] = world[other][normal]
         if self.noise_std > 0:
-            x_t = x_t + rng.normal(0.0, self.noise_std, x_t.shape) * normal[:, None]
+            std = self.noise_std if self.noise_draw == "fixed" else rng.uniform(0.0, self.noise_std)
+            x_t = x_t + rng.normal(0.0, std, x_t.shape) * normal[:, None]
         if self.smooth_noise_std > 0:
             x_t = x_t + self.smooth_noise(k, rng)
         return x_t  # the target x^{t+1} - x_t then corrects the noise

@@ -387,6 +387,7 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
         out.mkdir(parents=True, exist_ok=True)
     run = _Optimisation(cfg, prepare, run_device)
     train_set = dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0),
+                            noise_draw=dc.get("noise_draw", "fixed"),
                             time_noise=dc.get("time_noise", 0), smooth_noise_std=dc.get("smooth_noise_std", 0.0),
                             smooth_noise_hops=dc.get("smooth_noise_hops", 16),
                             history_noise_std=dc.get("history_noise_std", 0.0), fraction=fraction, seed=seed,
