@@ -73,6 +73,12 @@ def train_lines(bench: dict) -> list[str]:
                      f"{r['speedup_compiled_bf16_over_first_version']:.2f}× | "
                      f"{r['first_version']['s_per_step'] * peak / r['first_version']['gflop_per_step']:.2f}× | "
                      f"{r['compiled_bf16']['achieved_gflop_per_s']:.0f} |")
+    if all("batch_build_s" in r for r in bench["rows"]):
+        share = [r["batch_build_s"] / r["compiled_bf16"]["s_per_step"] for r in bench["rows"]]
+        lines += ["", f"Building a training batch on the host (`graph/builder.py`, as the training process or a "
+                      f"loader worker does): {min(r['batch_build_s'] for r in bench['rows']) * 1e3:.1f}–"
+                      f"{max(r['batch_build_s'] for r in bench['rows']) * 1e3:.1f} ms, {min(share):.1%}–{max(share):.1%} "
+                      "of the compiled step."]
     return lines
 
 

@@ -194,7 +194,10 @@ def main():
                 edges = sum(es.index.shape[1] for es in edge_sets.values())
                 r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device, old),
                            "contact_radius": radius, "contact_edges": int(edge_sets["contact"].index.shape[1]),
-                           "edges": int(edges), "graph_s_per_step": graph_seconds(topo, traj, radius, device, old)}
+                           "edges": int(edges)}
+                # the compiled path builds the fast path's graph with the same builder: timed once
+                r[path]["graph_s_per_step"] = (r["fast"]["graph_s_per_step"] if compiled else
+                                               graph_seconds(topo, traj, radius, device, old))
                 if path == "fast":  # the first version's builder on the same graph
                     same_batch(topo, x, radius)
                     r[path]["host_graph_s_per_step"] = graph_seconds(topo, traj, radius, device, True)

@@ -3,7 +3,8 @@ block: ``first_version.py``, per-tensor Adam) against today's block (and fused A
 ``sgunet train``) in fp32, the bf16-autocast path and bf16 + ``torch.compile`` (``train.compile:
 true``; compile time reported, not counted per step), measured in the same run, with the achieved
 GFLOP/s of each (``torch.utils.flop_counter``, counted on the eager model) next to the machine's matrix-product rate measured in the same run (``peak.py``):
-2D deformable-plate configs at batch 16, 3D deforming-plate configs at batch 2. Prints JSON.
+2D deformable-plate configs at batch 16, 3D deforming-plate configs at batch 2; beside them
+``batch_build_s``, building one such batch on the host (``graph/builder.py``). Prints JSON.
 
 ``--cache DIR`` keeps the generated training samples in ``DIR/<scenario>`` (generated where
 missing), so a GPU machine without gmsh uses samples prepared on a CPU machine
@@ -112,8 +113,13 @@ def main():
         for name in names:
             cfg = load_config(name)
             ds = dataset_for(cfg, data, "train")
-            batch = ds[[(i * 2) % len(ds) for i in range(batch_size)]].to(device)
+            items = [(i * 2) % len(ds) for i in range(batch_size)]
+            batch = ds[items].to(device)
+            t0 = time.perf_counter()
+            for _ in range(args.repeats):  # on the host, as the training process or a loader worker builds it
+                ds[items]
             row = {"config": name, "batch_size": batch_size, "mesh_nodes": int(batch.x_mesh.shape[0]),
+                   "batch_build_s": (time.perf_counter() - t0) / args.repeats,
                    "first_version": measure(cfg, batch, "fp32", args.repeats, device, first_version=True),
                    "fp32": measure(cfg, batch, "fp32", args.repeats, device),
                    "bf16": measure(cfg, batch, "bf16", args.repeats, device)}
