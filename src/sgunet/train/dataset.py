@@ -160,7 +160,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         return field * (rng.uniform(0.0, self.smooth_noise_std) / rms) if rms > 0 else field
 
     def batch_at(self, located: list[tuple[int, int]], states: list[np.ndarray],
-                 previous: list[np.ndarray | None] | None = None, device: str | torch.device = "cpu") -> GraphBatch:
+                 previous: list[np.ndarray | None] | None = None) -> GraphBatch:
         """One batch of trajectories k at steps t (``located``: ``[(k, t), ...]``) from the states
         ``x_t`` [N_k, d], target x^{t+1} - x_t; with ``history``, ``previous`` x^{t-1} [N_k, d]
         (default, or an entry None: the stored one)."""
@@ -171,7 +171,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         return build_batch([self.topology(k) for k in ks],
                            [self.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks], states,
                            [self.trajectory(k)["world_pos"][t + 1].astype(np.float64) for k, t in located],
-                           [self.radius(k) for k in ks], previous, device)
+                           [self.radius(k) for k in ks], previous)
 
     def previous_state(self, k: int, t: int, noise_seed: int | None = None) -> np.ndarray | None:
         """The stored x^{t-1} of trajectory k (x^0 at t = 0) for the history inputs (None without
