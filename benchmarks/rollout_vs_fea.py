@@ -9,7 +9,11 @@ version's path and the fast path measured in the same run:
   the device), contact radius in mean edge lengths (``contact_radius_h``, chosen so that the 1.4k
   mesh gets the same radius), so contact edges grow linearly with the mesh;
 - ``compiled``: ``fast`` plus ``torch.compile`` (``sgunet evaluate --compile``; compiled once per
-  model at the first size, dynamic shapes; the compile time is reported, not counted per step).
+  model and size, dynamic shapes; the compile time is reported, not counted per step).
+
+Each size runs in a fresh process of this script (``--shared-process``: all in this one): in one
+process, after the smaller sizes had run, the eager step at the largest size was far slower than
+in a fresh process (the timings are in session 9's note on issue 10).
 
 Sizes are the generator's ``target_vertices``; the meshes' actual vertex counts are reported (about
 0.65-0.85 of the target for these plates).
@@ -37,6 +41,7 @@ Usage: python benchmarks/rollout_vs_fea.py [--sizes 1700 4800 17000 31000] [--de
 import argparse
 import json
 import platform
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -127,6 +132,20 @@ def fea_trajectory(n: int, steps: int, cache: Path | None) -> dict:
     return traj
 
 
+def isolated(args) -> None:
+    """Each size measured by a fresh process of this script; prints their rows as one document (the
+    first process's machine measurement on top, each row's own in ``machine``)."""
+    rows, radius_h, first = [], args.radius_h, None
+    for n in args.sizes:
+        cmd = [sys.executable, __file__, "--sizes", str(n), "--device", args.device, "--fea-steps", str(args.fea_steps)]
+        cmd += (["--no-compile"] if args.no_compile else []) + (["--cache", str(args.cache)] if args.cache else [])
+        cmd += ["--radius-h", repr(radius_h)] if radius_h else []
+        child = json.loads(subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout)
+        first, radius_h = first or child, child["contact_radius_h"]
+        rows += [{**row, "machine": child["machine"]} for row in child["rows"]]
+    print(json.dumps({**first, "rows": rows, "process_per_size": True}, indent=2))
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--sizes", type=int, nargs="+", default=[1700, 4800, 17000, 31000])
@@ -135,12 +154,19 @@ def main():
     p.add_argument("--fea-steps", type=int, default=10)
     p.add_argument("--cache", type=Path, help="folder of solved trajectories (read, and filled where missing)")
     p.add_argument("--prepare", action="store_true", help="only solve the trajectories into --cache")
+    p.add_argument("--radius-h", type=float,
+                   help="contact radius in mean edge lengths (default: the config's absolute radius over the first size's)")
+    p.add_argument("--shared-process", action="store_true",
+                   help="measure every size in this process (default: each in its own, see the module's docstring)")
     args = p.parse_args()
     if args.prepare:
         if args.cache is None:
             p.error("--prepare needs --cache")
         for n in args.sizes:
             fea_trajectory(n, args.fea_steps, args.cache)
+        return
+    if len(args.sizes) > 1 and not args.shared_process:
+        isolated(args)
         return
     torch.set_num_threads(1)
     device = resolve_device(args.device)
@@ -149,7 +175,7 @@ def main():
         out["card"] = torch.cuda.get_device_name(device)
     out["machine"] = machine_peaks(64, device)  # the configs' latent size
     peak = out["machine"]["bf16_edge_layer_gflop_per_s"]
-    radius_h, sims = None, {}
+    radius_h, sims = args.radius_h, {}
     paths = [("first_version", "fp32", False), ("fast", "bf16", False)] + ([] if args.no_compile else
                                                                           [("compiled", "bf16", True)])
     for n in args.sizes:
