@@ -144,10 +144,10 @@ class GraphBuilder:
         parts = []
         for g, (lo, hi) in enumerate(self.elem_ranges):
             if self.search_on_host:
-                local = torch.from_numpy(contact_edges(elem_pos[lo:hi].cpu().numpy(), self.body[g], self.radii[g]))
+                local = torch.from_numpy(contact_edges(elem_pos[lo:hi].numpy(), self.body[g], self.radii[g]))
             else:
                 local = contact_edges_torch(elem_pos[lo:hi], self.body_t[g], self.radii[g])
-            parts.append(local.to(self.device) + lo)
+            parts.append(local + lo)
         return torch.cat(parts, dim=1)
 
     def batch(self, x_t: torch.Tensor, x_next: torch.Tensor, x_prev: torch.Tensor | None = None) -> GraphBatch:
@@ -180,14 +180,17 @@ class GraphBuilder:
             mask_mesh=self.mask_mesh, mask_elem=self.mask_elem, num_graphs=self.num_graphs)
 
 
+def stacked(arrays: Sequence[np.ndarray], device: str | torch.device = "cpu") -> torch.Tensor:
+    """Per-graph positions [N_g, d] (NumPy) as the batch's [N, d] float64 tensor on ``device``."""
+    return torch.from_numpy(np.concatenate(arrays).astype(np.float64)).to(device)
+
+
 def build_batch(topos: Sequence[MeshTopology], mesh_positions: Sequence[np.ndarray], states: Sequence[np.ndarray],
                 next_states: Sequence[np.ndarray], contact_radii: Sequence[float],
                 previous: Sequence[np.ndarray] | None = None, device: str | torch.device = "cpu") -> GraphBatch:
     """One step's batch of K graphs from NumPy positions (training batches; a rollout keeps its
     :class:`GraphBuilder` instead): states x^t, next_states x^{t+1} and, for models with history,
     previous x^{t-1}, each [N_g, d] per graph."""
-    def cat(arrays):
-        return torch.from_numpy(np.concatenate(arrays).astype(np.float64)).to(device)
-
     builder = GraphBuilder(topos, mesh_positions, contact_radii, device)
-    return builder.batch(cat(states), cat(next_states), None if previous is None else cat(previous))
+    return builder.batch(stacked(states, device), stacked(next_states, device),
+                         None if previous is None else stacked(previous, device))

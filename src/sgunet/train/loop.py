@@ -18,7 +18,7 @@ import torch
 
 from .dataset import StepBatchSampler, TrajectoryDataset
 from ..graph.batch import GraphBatch
-from ..graph.builder import GraphBuilder
+from ..graph.builder import GraphBuilder, stacked
 from .device import resolve_device
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
 from .rollout import learned_step, rollout_many, score_rollout
@@ -172,18 +172,16 @@ def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, i
                            [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
                            [dataset.radius(k) for k in ks], device)
 
-    def per_node(arrays):  # one [N_k, d] array per sample -> [N, d] float64 on the device
-        return torch.from_numpy(np.concatenate(arrays).astype(np.float64)).to(device)
-
     def world(steps):  # each sample's stored x at its own step
-        return per_node([dataset.trajectory(k)["world_pos"][s] for k, s in zip(ks, steps)])
+        return stacked([dataset.trajectory(k)["world_pos"][s] for k, s in zip(ks, steps)], device)
 
-    x = per_node([dataset.noisy_state(k, t0, seed) for k, t0, (_, seed) in zip(ks, starts, items)])
-    previous = per_node([dataset.previous_state(k, t0) for k, t0 in zip(ks, starts)]) if dataset.history else None
-    counts = torch.tensor(builder.num_mesh, device=device)
-    for j in range(max(t - t0 for (_, t), t0 in zip(located, starts))):
-        active = torch.repeat_interleave(torch.tensor([t0 + j < t for (_, t), t0 in zip(located, starts)],
-                                                      device=device), counts)
+    x = stacked([dataset.noisy_state(k, t0, seed) for k, t0, (_, seed) in zip(ks, starts, items)], device)
+    previous = stacked([dataset.previous_state(k, t0) for k, t0 in zip(ks, starts)], device) if dataset.history else None
+    # each node's steps to unroll: its sample's t - t0 (a sample at t = 0 has none)
+    lengths = [t - t0 for (_, t), t0 in zip(located, starts)]
+    node_steps = torch.repeat_interleave(torch.tensor(lengths, device=device), torch.tensor(builder.num_mesh, device=device))
+    for j in range(max(lengths)):
+        active = node_steps > j
         y = learned_step(simulator, builder, x, world([min(t0 + j + 1, t) for (_, t), t0 in zip(located, starts)]),
                          previous, active)
         if previous is not None:
