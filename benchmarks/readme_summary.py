@@ -1,6 +1,7 @@
 """The README's engine summary, made from the committed benchmark JSONs (never typed): the learned
 rollout against our FEA with the bound that FLOPs and the machine's matrix-product rate set, the
-training step against the first version's, DFS pooling against SciPy. Rewrites the block between
+training step against the first version's, DFS pooling against SciPy, what keeping freed host
+memory saves a large rollout after a small one. Rewrites the block between
 ``<!-- engine:start -->`` and ``<!-- engine:end -->`` of README.md.
 
 Usage: python benchmarks/readme_summary.py"""
@@ -89,10 +90,29 @@ def pooling_lines(bench: dict) -> list[str]:
                 f"`connected_components` on the same graph (`results/bench_pooling.json`)."]
 
 
+def host_memory_lines(bench: dict) -> list[str]:
+    case = {(r["after_small"], r["keep_freed_host_memory"]): r for r in bench["rows"]}
+    large = next(k for k in bench["rows"][0] if k.startswith("plate_"))
+    small = next(k for k in case[True, False] if k.startswith("plate_") and k != large)
+
+    def cell(after_small: bool, kept: bool) -> str:
+        r = case[after_small, kept][large]
+        return f"{r['s_per_step']:.2f} s/step ({r['minor_faults_per_step']:,} page faults/step)"
+    return ["", f"Host memory (`results/bench_host_memory.json`, SguNet bf16 eager on {case[False, False][large]['vertices']:,} "
+                f"vertices, one thread): first in its process {cell(False, False)} with glibc's and torch's defaults, "
+                f"{cell(False, True)} with `keep_freed_host_memory` (`sgunet/host_memory.py`, set by the `sgunet` command); "
+                f"after a rollout of the {case[True, False][small]['vertices']:,}-vertex plate in the same process "
+                f"{cell(True, False)} against {cell(True, True)}: "
+                f"{bench['default_over_kept_after_small']:.2f}× faster; peak resident memory "
+                f"{case[True, False]['peak_rss_gb']:.2f} against {case[True, True]['peak_rss_gb']:.2f} GB. "
+                f"The benchmarks above run with the setting too."]
+
+
 def main() -> None:
     lines = (rollout_lines(json.loads((RESULTS / "bench_rollout_vs_fea.json").read_text()))
              + train_lines(json.loads((RESULTS / "bench_train_step.json").read_text()))
-             + pooling_lines(json.loads((RESULTS / "bench_pooling.json").read_text())))
+             + pooling_lines(json.loads((RESULTS / "bench_pooling.json").read_text()))
+             + host_memory_lines(json.loads((RESULTS / "bench_host_memory.json").read_text())))
     readme = Path("README.md")
     head, rest = readme.read_text().split("<!-- engine:start -->")
     _, tail = rest.split("<!-- engine:end -->")

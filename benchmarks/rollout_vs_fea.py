@@ -36,8 +36,12 @@ measured it) in ``DIR/plate_<size>.npz``, generated where missing: a GPU machine
 our solver's dependencies rolls out the trajectories prepared on a CPU machine
 (``scripts/gpu_prepare.sh``); ``--prepare`` only fills the cache.
 
+Like the ``sgunet`` command, every process of it sets ``keep_freed_host_memory`` (malloc reuses
+freed blocks, large tensors in huge pages; ``SGUNET_HOST_MEMORY=default`` in the environment leaves
+the defaults; see ``host_memory.py``).
+
 Usage: python benchmarks/rollout_vs_fea.py [--sizes 1700 4800 17000 31000] [--device cpu|cuda] [--no-compile]
-       [--cache DIR [--prepare]]"""
+       [--cache DIR [--prepare]] [--shared-process]"""
 import argparse
 import json
 import platform
@@ -45,6 +49,10 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+from sgunet.host_memory import keep_freed_host_memory
+
+KEPT = keep_freed_host_memory()  # before torch's first allocation, as the sgunet command does
 
 import numpy as np
 import torch
@@ -170,7 +178,8 @@ def main():
         return
     torch.set_num_threads(1)
     device = resolve_device(args.device)
-    out = {"benchmark": "rollout_vs_fea", "threads": 1, "device": str(device), "rows": []}
+    out = {"benchmark": "rollout_vs_fea", "threads": 1, "device": str(device), "keep_freed_host_memory": KEPT,
+           "rows": []}
     if device.type == "cuda":
         out["card"] = torch.cuda.get_device_name(device)
     out["machine"] = machine_peaks(64, device)  # the configs' latent size

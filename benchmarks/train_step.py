@@ -10,6 +10,9 @@ GFLOP/s of each (``torch.utils.flop_counter``, counted on the eager model) next 
 missing), so a GPU machine without gmsh uses samples prepared on a CPU machine
 (``scripts/gpu_prepare.sh``); ``--prepare`` only fills the cache.
 
+Like the ``sgunet`` command, it sets ``keep_freed_host_memory`` (``SGUNET_HOST_MEMORY=default`` in
+the environment leaves glibc's and torch's defaults; see ``host_memory.py``).
+
 Usage: python benchmarks/train_step.py [--repeats 5] [--device cpu|cuda] [--vertices-3d 640] [--no-compile]
        [--cache DIR [--prepare]]"""
 import argparse
@@ -19,6 +22,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from sgunet.host_memory import keep_freed_host_memory
+
+KEPT = keep_freed_host_memory()  # before torch's first allocation, as the sgunet command does
 
 import torch
 from torch.utils.flop_counter import FlopCounterMode
@@ -95,7 +102,8 @@ def main():
         p.error("--prepare needs --cache")
     torch.set_num_threads(1)
     device = resolve_device(args.device)
-    out = {"benchmark": "train_step", "threads": torch.get_num_threads(), "device": str(device), "rows": []}
+    out = {"benchmark": "train_step", "threads": torch.get_num_threads(), "device": str(device),
+           "keep_freed_host_memory": KEPT, "rows": []}
     if device.type == "cuda":
         out["card"] = torch.cuda.get_device_name(device)
     if not args.prepare:

@@ -1,7 +1,11 @@
 """Does a rollout feed its own error? For 10 validation plates of a run and steps 5, 25, 45: the
 projection of the model's step error (from its own rolled-out state) on the error accumulated so
 far. Negative: the next step points further along the error; 1: it removes the error at once.
-Also the final error relative to the true total displacement. Prints JSON.
+Also the final error relative to the true total displacement; how alike the error's growth is from
+one step to the next (cosine of consecutive error increments over all normal nodes: near 1, a
+steady drift; near 0, noise that adds up as a random walk); and the error RMS at steps 1, 10, 25
+and the last, by band of (rest) distance to the obstacle's last position, next to the true
+displacement's RMS there (the error against the motion it should follow). Prints JSON.
 
 Usage: python experiments/rollout_diagnostic.py RUN [--data data/accuracy2d]"""
 import argparse
@@ -12,7 +16,7 @@ import numpy as np
 import torch
 
 from sgunet.graph.builder import GraphBuilder
-from sgunet.mesh import NORMAL
+from sgunet.mesh import NORMAL, OBSTACLE
 from sgunet.train.evaluate import load_run
 from sgunet.train.loop import dataset_for
 from sgunet.train.rollout import learned_step, rollout
@@ -31,9 +35,13 @@ def validation_run():
     return args, sim, dataset_for(cfg, args.data, args.split)
 
 
+BANDS = ((0, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, np.inf))
+
+
 def main():
     args, sim, ds = validation_run()
-    corrected, final = [], []
+    corrected, final, cosines = [], [], []
+    squares = {band: {"error": [], "displacement": []} for band in BANDS}  # per plate: [steps] mean squares
     for k in range(min(10, len(ds.items))):
         traj, topo = ds.trajectory(k), ds.topology(k)
         world, mesh_pos = traj["world_pos"].astype(float), traj["mesh_pos"].astype(float)
@@ -48,10 +56,37 @@ def main():
             corrected.append(float(-(step_error @ error) / (error @ error + 1e-30)))
         final.append(float(np.linalg.norm((pred[-1] - world[-1])[normal]) /
                            np.linalg.norm((world[-1] - world[0])[normal])))
+        error, moved = (pred - world)[:, normal], (world - world[0])[:, normal]  # [T, n, d]
+        growth = np.diff(error, axis=0).reshape(len(error) - 1, -1)
+        cosines.append([float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-30))
+                        for a, b in zip(growth[1:], growth[:-1])])
+        obstacle = world[-1][topo.node_type == OBSTACLE]
+        dist = np.linalg.norm(world[0][normal][:, None] - obstacle[None], axis=-1).min(axis=1)
+        for lo, hi in BANDS:
+            inside = (dist >= lo) & (dist < hi)
+            if inside.any():
+                squares[lo, hi]["error"].append((error[:, inside] ** 2).sum(-1).mean(1))
+                squares[lo, hi]["displacement"].append((moved[:, inside] ** 2).sum(-1).mean(1))
+    length = min(len(c) for c in cosines)
+    mean_cosine = np.mean([c[:length] for c in cosines], axis=0)  # cosines[i][j]: steps j+1 -> j+2 vs j -> j+1
+    by_band = {}
+    for (lo, hi), sq in squares.items():
+        if not sq["error"]:
+            continue
+        steps = min(len(e) for e in sq["error"])
+        picks = [1, 10, 25, steps - 1]
+        rms = {key: np.sqrt(np.mean([v[:steps] for v in values], axis=0)) for key, values in sq.items()}
+        by_band[f"{lo}-{hi}"] = {"plates": len(sq["error"]), "steps": picks,
+                                 "error_rms": [float(rms["error"][t]) for t in picks],
+                                 "displacement_rms": [float(rms["displacement"][t]) for t in picks]}
     print(json.dumps({"run": args.run, "fraction_of_error_corrected_per_step": {
         "median": float(np.median(corrected)), "mean": float(np.mean(corrected)),
         "p10": float(np.percentile(corrected, 10)), "p90": float(np.percentile(corrected, 90))},
-        "final_error_over_total_displacement": float(np.mean(final))}, indent=2))
+        "final_error_over_total_displacement": float(np.mean(final)),
+        "error_growth_cosine_of_consecutive_steps": {
+            "mean": float(mean_cosine.mean()), "first_10_steps": float(mean_cosine[:10].mean()),
+            "last_10_steps": float(mean_cosine[-10:].mean())},
+        "error_by_distance_to_obstacle": by_band}, indent=2))
 
 
 if __name__ == "__main__":

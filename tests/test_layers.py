@@ -1,4 +1,4 @@
-"""Dependencies flow one way: mesh/parallel/config/atomic · fem · data · graph · models · transfer · train ·
+"""Dependencies flow one way: host_memory · mesh/parallel/config/atomic · fem · data · graph · models · transfer · train ·
 viz · apps (demo, experiment) · cli. Checked by walking every import of every module (also the
 imports inside functions), plus: fem knows no torch, models touch no files or solver."""
 import ast
@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "sgunet"
-LAYERS = [("mesh", "parallel", "config", "atomic"), ("fem",), ("data",), ("graph",), ("models",), ("transfer",), ("train",),
+LAYERS = [("host_memory",), ("mesh", "parallel", "config", "atomic"), ("fem",), ("data",), ("graph",), ("models",), ("transfer",), ("train",),
           ("viz",), ("demo", "experiment"), ("cli",), ("__main__",)]
 LEVEL = {name: i for i, names in enumerate(LAYERS) for name in names}
 EXTRA = {"transfer": {"models"}}  # transfer knows only models (and the base layer)
@@ -49,7 +49,7 @@ def test_imports_flow_one_way(module):
         if part is not None and part != own and part in LEVEL:
             assert LEVEL[part] < LEVEL[own], f"{module.relative_to(SRC)} imports sgunet.{part} (a higher layer)"
             if own in EXTRA:
-                assert LEVEL[part] == 0 or part in EXTRA[own], f"{module.relative_to(SRC)} imports sgunet.{part}"
+                assert LEVEL[part] <= LEVEL["mesh"] or part in EXTRA[own], f"{module.relative_to(SRC)} imports sgunet.{part}"
         if own == "fem":
             assert external != "torch", f"{module.relative_to(SRC)} imports torch"
         if own == "models":

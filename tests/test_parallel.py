@@ -1,9 +1,14 @@
 import os
+import resource
 import signal
 import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
+
+import pytest
+
 
 SCRIPT = textwrap.dedent("""
     import os, sys, time
@@ -41,3 +46,55 @@ def test_sigterm_to_the_parent_stops_the_workers(tmp_path):
     while _alive(worker) and time.time() < deadline:
         time.sleep(0.1)
     assert not _alive(worker)
+
+
+
+
+FAULTS = textwrap.dedent("""
+    import os, sys
+    from sgunet.host_memory import keep_freed_host_memory
+    from sgunet.parallel import spawn_pool
+    sys.path.insert(0, sys.argv[1])
+    from test_parallel import faults_of_large_tensors
+
+    if __name__ == "__main__":
+        if sys.argv[2] == "pool":  # set by the pool's initializer only
+            with spawn_pool(1) as pool:
+                print(os.environ.get("THP_MEM_ALLOC_ENABLE", "-"), pool.apply(faults_of_large_tensors))
+        else:
+            kept = keep_freed_host_memory()  # before torch, as the CLI does
+            print(int(kept), os.environ.get("THP_MEM_ALLOC_ENABLE", "-"), faults_of_large_tensors())
+""")
+THP = Path("/sys/kernel/mm/transparent_hugepage/enabled")
+
+
+def faults_of_large_tensors() -> int:
+    """Minor page faults of the last 5 of 20 64 MiB tensors made one after another (above glibc's
+    largest mmap threshold: fresh pages every time), with small objects that live on between them."""
+    import torch
+    faults, live = [], []
+    for _ in range(20):
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        torch.ones(64 << 20, dtype=torch.uint8)
+        faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+        live.append([str(i) for i in range(50)])
+    return sum(faults[-5:])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or not THP.exists() or "[never]" in THP.read_text(),
+                    reason="glibc's malloc and transparent huge pages")
+def test_kept_host_memory_backs_large_tensors_by_huge_pages(tmp_path):
+    """With glibc's and torch's defaults each 64 MiB tensor is 16k fresh 4 KiB pages; with
+    ``keep_freed_host_memory`` (the CLI's setting) mostly 2 MiB pages, in the CLI's process and in a spawn
+    pool's workers; ``SGUNET_HOST_MEMORY=default`` leaves the defaults."""
+    script = tmp_path / "faults.py"
+    script.write_text(FAULTS)
+
+    def run(where: str, **env) -> list[str]:
+        env = {k: v for k, v in os.environ.items() if k not in ("THP_MEM_ALLOC_ENABLE", "SGUNET_HOST_MEMORY")} | env
+        return subprocess.run([sys.executable, str(script), str(Path(__file__).parent), where], check=True,
+                              capture_output=True, text=True, env=env).stdout.split()
+    default, kept, pool = run("main", SGUNET_HOST_MEMORY="default"), run("main"), run("pool")
+    assert default[:2] == ["0", "-"] and int(default[2]) > 5 * 10_000
+    assert kept[:2] == ["1", "1"] and int(kept[2]) < int(default[2]) / 8
+    assert pool[0] == "-" and int(pool[1]) < int(default[2]) / 8  # the parent set nothing

@@ -8,14 +8,17 @@ from collections.abc import Iterator
 import signal
 import sys
 
+from .host_memory import keep_freed_host_memory
+
 
 @contextlib.contextmanager
 def spawn_pool(workers: int, **kwargs) -> Iterator[mp.pool.Pool]:
     """``multiprocessing`` pool (spawn: safe with torch and gmsh). A SIGTERM (job scheduler, ``kill``)
-    becomes ``SystemExit(143)``, so leaving the ``with`` terminates the workers instead of orphaning them."""
+    becomes ``SystemExit(143)``, so leaving the ``with`` terminates the workers instead of orphaning them.
+    Each worker keeps freed host memory, as the CLI's process does (:func:`keep_freed_host_memory`)."""
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        with mp.get_context("spawn").Pool(workers, **kwargs) as pool:
+        with mp.get_context("spawn").Pool(workers, keep_freed_host_memory, **kwargs) as pool:
             yield pool
     finally:
         signal.signal(signal.SIGTERM, previous)
