@@ -98,3 +98,18 @@ def test_kept_host_memory_backs_large_tensors_by_huge_pages(tmp_path):
     assert default[:2] == ["0", "-"] and int(default[2]) > 5 * 10_000
     assert kept[:2] == ["1", "1"] and int(kept[2]) < int(default[2]) / 8
     assert pool[0] == "-" and int(pool[1]) < int(default[2]) / 8  # the parent set nothing
+
+
+def test_the_cli_sets_host_memory_before_torch():
+    code = textwrap.dedent("""
+        import os, sys
+        from sgunet import cli
+        try:
+            cli.main(["info", "sgunet_deformable_plate"])
+        except SystemExit:
+            pass
+        print(os.environ.get("THP_MEM_ALLOC_ENABLE", "-"))
+    """)
+    env = {k: v for k, v in os.environ.items() if k not in ("THP_MEM_ALLOC_ENABLE", "SGUNET_HOST_MEMORY")}
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env).stdout
+    assert out.split()[-1] == ("1" if sys.platform.startswith("linux") else "-")

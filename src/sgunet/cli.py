@@ -332,7 +332,7 @@ def _add_engine_options(s, precision: bool = True, compile: bool = False) -> Non
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``sgunet``: parse, run the sub-command and exit with its code; known errors
     become a one-line message and exit code 2."""
-    keep_freed_host_memory()  # before the first tensor: no page faults per step on large meshes
+    keep_freed_host_memory()  # before torch is imported: torch reads THP_MEM_ALLOC_ENABLE once
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     # section.key=value overrides may also follow the options (argparse takes them only before)

@@ -20,11 +20,11 @@ def keep_freed_host_memory() -> bool:
     starts at 128 KiB and rises (to 32 MiB) as large blocks are freed, and the heap's top is
     trimmed past twice that. A model step's tensors can then be fresh pages every step, which the
     kernel faults in and zeroes: a rollout step of an 18,713-vertex plate after a 3,682-vertex one
-    in the same process took 1.6M minor page faults and twice the time of a process that began with
-    the large plate (``benchmarks/host_memory.py``). Here the threshold is fixed at 32 MiB and the
-    heap is never trimmed, so blocks below it are reused; blocks above it still come from ``mmap``
-    (kept in the heap, a run near the machine's memory ran out of it) but with torch's
-    ``THP_MEM_ALLOC_ENABLE=1`` in 2 MiB pages, 512 times fewer faults. That variable counts only if
+    in the same process took 1.1M minor page faults and 5.1 s, against 3.1 s in a process that began
+    with the large plate, and 3.4 s with this setting (``benchmarks/host_memory.py``). Here the
+    threshold is fixed at 32 MiB and the heap is never trimmed, so blocks below it are reused;
+    blocks above it still come from ``mmap`` (kept in the heap, a run near the machine's memory ran
+    out of it) but with torch's ``THP_MEM_ALLOC_ENABLE=1`` in 2 MiB pages, 512 times fewer faults. That variable counts only if
     set before torch's first allocation (and in processes started from this one): call this before
     importing torch."""
     if os.environ.get(OPT_OUT) == "default" or not sys.platform.startswith("linux"):
