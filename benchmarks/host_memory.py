@@ -26,12 +26,11 @@ def child(args) -> dict:
     import numpy as np
     import torch
 
-    from rollout_vs_fea import fea_trajectory
+    from rollout_vs_fea import fea_trajectory, plate_edge_length
 
     from sgunet.config import load_config
     from sgunet.graph.builder import build_batch
     from sgunet.graph.hetero import build_topology
-    from sgunet.mesh import mean_edge_length
     from sgunet.train.loop import ratios_of
     from sgunet.train.rollout import rollout
     from sgunet.train.simulator import LearnedSimulator
@@ -40,10 +39,9 @@ def child(args) -> dict:
     cfg = load_config("sgunet_deforming_plate")
     out = {"after_small": args.after_small, "keep_freed_host_memory": kept}
     plates = {n: fea_trajectory(n, args.steps + 2, args.cache) for n in (args.small, args.large)}
-    small = plates[args.small]
+    h = {n: plate_edge_length(t) for n, t in plates.items()}
     # as rollout_vs_fea.py: the contact radius in edge lengths that gives the small plate the config's radius
-    radius_h = cfg["data"]["contact_radius"] / mean_edge_length(small["mesh_pos"][small["node_type"] != 1],
-                                                                small["cells"][small["body"] == 0])
+    radius_h = cfg["data"]["contact_radius"] / h[args.small]
     order = ([args.small] if args.after_small else []) + [args.large]
     topos = {n: build_topology(t["mesh_pos"], t["cells"], t["node_type"], t["body"], t["lame"], ratios_of(cfg["model"]))
              for n, t in plates.items()}
@@ -54,13 +52,12 @@ def child(args) -> dict:
     sim(build_batch([topos[order[0]]], [x[0]], [x[1]], [x[2]], [cfg["data"]["contact_radius"]]), accumulate=True)
     sim.eval()
     for n in order:
-        traj, topo = plates[n], topos[n]
-        h = mean_edge_length(traj["mesh_pos"][traj["node_type"] != 1], traj["cells"][traj["body"] == 0])
-        rollout(sim, traj, topo, radius_h * h, 1)  # warm-up
+        traj, topo, radius = plates[n], topos[n], radius_h * h[n]
+        rollout(sim, traj, topo, radius, 1)  # warm-up
         seconds, faults = [], []
         for _ in range(args.steps):
             f0, t0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt, time.perf_counter()
-            rollout(sim, traj, topo, radius_h * h, 1)
+            rollout(sim, traj, topo, radius, 1)
             seconds.append(time.perf_counter() - t0)
             faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
         out[f"plate_{n}"] = {"vertices": int(len(traj["mesh_pos"])), "s_per_step": float(np.median(seconds)),

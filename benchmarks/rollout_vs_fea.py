@@ -140,6 +140,11 @@ def fea_trajectory(n: int, steps: int, cache: Path | None) -> dict:
     return traj
 
 
+def plate_edge_length(traj: dict) -> float:
+    """Mean rest edge length of the plate's cells (body 0), the unit of ``--radius-h``."""
+    return mean_edge_length(traj["mesh_pos"][traj["node_type"] != 1], traj["cells"][traj["body"] == 0])
+
+
 def isolated(args) -> None:
     """Each size measured by a fresh process of this script; prints their rows as one document (the
     first process's machine measurement on top, each row's own in ``machine``)."""
@@ -189,7 +194,7 @@ def main():
                                                                           [("compiled", "bf16", True)])
     for n in args.sizes:
         traj = fea_trajectory(n, args.fea_steps, args.cache)
-        h = mean_edge_length(traj["mesh_pos"][traj["node_type"] != 1], traj["cells"][traj["body"] == 0])
+        h = plate_edge_length(traj)
         row = {"target_vertices": n, "vertices": int(len(traj["mesh_pos"])), "cells": int(len(traj["cells"])),
                "fea_s_per_step": traj["attrs"]["wall_time"] / (len(traj["world_pos"]) - 1),
                "fea_machine": traj["attrs"]["fea_machine"], "models": {}}

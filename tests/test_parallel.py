@@ -68,6 +68,11 @@ FAULTS = textwrap.dedent("""
 THP = Path("/sys/kernel/mm/transparent_hugepage/enabled")
 
 
+def environment_without_host_memory() -> dict:
+    """This process's environment less the variables ``keep_freed_host_memory`` reads or sets."""
+    return {k: v for k, v in os.environ.items() if k not in ("THP_MEM_ALLOC_ENABLE", "SGUNET_HOST_MEMORY")}
+
+
 def faults_of_large_tensors() -> int:
     """Minor page faults of the last 5 of 20 64 MiB tensors made one after another (above glibc's
     largest mmap threshold: fresh pages every time), with small objects that live on between them."""
@@ -91,7 +96,7 @@ def test_kept_host_memory_backs_large_tensors_by_huge_pages(tmp_path):
     script.write_text(FAULTS)
 
     def run(where: str, **env) -> list[str]:
-        env = {k: v for k, v in os.environ.items() if k not in ("THP_MEM_ALLOC_ENABLE", "SGUNET_HOST_MEMORY")} | env
+        env = environment_without_host_memory() | env
         return subprocess.run([sys.executable, str(script), str(Path(__file__).parent), where], check=True,
                               capture_output=True, text=True, env=env).stdout.split()
     default, kept, pool = run("main", SGUNET_HOST_MEMORY="default"), run("main"), run("pool")
@@ -110,6 +115,6 @@ def test_the_cli_sets_host_memory_before_torch():
             pass
         print(os.environ.get("THP_MEM_ALLOC_ENABLE", "-"))
     """)
-    env = {k: v for k, v in os.environ.items() if k not in ("THP_MEM_ALLOC_ENABLE", "SGUNET_HOST_MEMORY")}
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env).stdout
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                         env=environment_without_host_memory()).stdout
     assert out.split()[-1] == ("1" if sys.platform.startswith("linux") else "-")

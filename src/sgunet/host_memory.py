@@ -24,9 +24,9 @@ def keep_freed_host_memory() -> bool:
     with the large plate, and 3.4 s with this setting (``benchmarks/host_memory.py``). Here the
     threshold is fixed at 32 MiB and the heap is never trimmed, so blocks below it are reused;
     blocks above it still come from ``mmap`` (kept in the heap, a run near the machine's memory ran
-    out of it) but with torch's ``THP_MEM_ALLOC_ENABLE=1`` in 2 MiB pages, 512 times fewer faults. That variable counts only if
-    set before torch's first allocation (and in processes started from this one): call this before
-    importing torch."""
+    out of it) but with torch's ``THP_MEM_ALLOC_ENABLE=1`` in 2 MiB pages, 512 times fewer faults.
+    That variable counts only if set before torch's first allocation (and in processes started from
+    this one): call this before importing torch."""
     if os.environ.get(OPT_OUT) == "default" or not sys.platform.startswith("linux"):
         return False
     try:
