@@ -4,6 +4,8 @@ import time
 
 import torch
 
+from sgunet.train.device import native_bf16
+
 
 def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, device: torch.device, repeats: int = 10) -> float:
     """GFLOP/s of ``[rows, inner] @ [inner, cols]`` in ``dtype`` on ``device`` (median of ``repeats``)."""
@@ -24,7 +26,12 @@ def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, devic
 
 def machine_peaks(latent: int, device: torch.device) -> dict:
     """GFLOP/s of fp32 and bf16 products at a message-passing layer's shape (100k edges x latent x
-    latent) and at a large square (2048^3), the best this device's library reaches."""
-    return {f"{name}_{tag}_gflop_per_s": gemm_gflop_per_s(*shape, dtype, device)
-            for name, dtype in (("fp32", torch.float32), ("bf16", torch.bfloat16))
-            for tag, shape in (("edge_layer", (100_000, latent, latent)), ("square", (2048, 2048, 2048)))}
+    latent) and at a large square (2048^3), the best this device's library reaches; whether the
+    device multiplies bf16 natively (``native_bf16``) and, on a CPU, the vector ISA torch uses."""
+    rates = {f"{name}_{tag}_gflop_per_s": gemm_gflop_per_s(*shape, dtype, device)
+             for name, dtype in (("fp32", torch.float32), ("bf16", torch.bfloat16))
+             for tag, shape in (("edge_layer", (100_000, latent, latent)), ("square", (2048, 2048, 2048)))}
+    rates["native_bf16"] = native_bf16(device)
+    if device.type == "cpu":
+        rates["cpu_capability"] = torch.backends.cpu.get_cpu_capability()
+    return rates

@@ -13,13 +13,13 @@ MODELS = {"sgunet_deforming_plate": "SguNet", "mgn_deforming_plate": "MGN"}
 
 
 def rollout_lines(bench: dict) -> list[str]:
-    machine = bench["machine"]
+    machine, fast = bench["machine"], bench.get("fast_precision", "bf16")
     lines = [f"Learned rollout against our FEA, 3D plates, one CPU thread (`results/bench_rollout_vs_fea.json`; "
              f"machine: bf16 matrix products {machine['bf16_edge_layer_gflop_per_s']:.0f} GFLOP/s at a message-passing "
              f"layer's shape, {machine['bf16_square_gflop_per_s']:.0f} at 2048³, fp32 {machine['fp32_square_gflop_per_s']:.0f}, "
-             "measured in the same run). × FEA: FEA s/step over learned s/step; bound: the step's FLOPs at the bf16 "
+             f"measured in the same run). × FEA: FEA s/step over learned s/step; bound: the step's FLOPs at the {fast} "
              "rate, the most any implementation of the model reaches here:", "",
-             "| vertices | FEA s/step | model | first version × FEA | compiled bf16 × FEA | bound × FEA | "
+             f"| vertices | FEA s/step | model | first version × FEA | compiled {fast} × FEA | bound × FEA | "
              "compiled GFLOP/s | µs per vertex (compiled) |", "|---|---|---|---|---|---|---|---|"]
     for row in bench["rows"]:
         for name, label in MODELS.items():
@@ -29,14 +29,14 @@ def rollout_lines(bench: dict) -> list[str]:
                          f"{r['bound_speedup_vs_fea']:.2f} | {r['compiled']['achieved_gflop_per_s']:.0f} | "
                          f"{r['compiled']['us_per_vertex']:.0f} |")
     # the engine issue's targets: >= 3x the FEA at ~4k vertices, >= 5x at ~20k (the rows nearest them)
-    rate = machine["bf16_edge_layer_gflop_per_s"]
+    rate = machine[f"{fast}_edge_layer_gflop_per_s"]
     lines.append("")
     for target, vertices in ((3, 4000), (5, 20000)):
         row = min(bench["rows"], key=lambda r: abs(r["vertices"] - vertices))
         need = {label: target / row["models"][name]["bound_speedup_vs_fea"] for name, label in MODELS.items()}
         lines.append(f"- ≥ {target}× the FEA at {row['vertices']:,} vertices needs the whole step at "
                      + ", ".join(f"{100 * v:.0f}% ({label})" for label, v in need.items())
-                     + " of the bf16 rate (over 100%: beyond any implementation of the model on this machine)")
+                     + f" of the {fast} rate (over 100%: beyond any implementation of the model on this machine)")
     achieved = [row["models"][name]["compiled"]["achieved_gflop_per_s"] / rate for row in bench["rows"] for name in MODELS]
     for name, label in MODELS.items():
         per = {unit: [row["models"][name]["compiled"][f"us_per_{unit}"] for row in bench["rows"]] for unit in ("vertex", "edge")}
@@ -45,7 +45,7 @@ def rollout_lines(bench: dict) -> list[str]:
                      f"{bench['rows'][-1]['vertices']:,} vertices varies {max(per['vertex']) / min(per['vertex']):.2f}× "
                      f"(max / min), per edge {max(per['edge']) / min(per['edge']):.2f}×; the model's FLOPs per vertex "
                      f"{max(flops) / min(flops):.2f}× (the plates' edges per vertex grow as they are refined)")
-    lines.append(f"- the compiled path runs at {100 * min(achieved):.0f}–{100 * max(achieved):.0f}% of the bf16 rate")
+    lines.append(f"- the compiled path runs at {100 * min(achieved):.0f}–{100 * max(achieved):.0f}% of the {fast} rate")
     last = bench["rows"][-1]
     if all("graph_s_per_step" in m["compiled"] for m in last["models"].values()):
         graph = {name: m["compiled"]["graph_s_per_step"] / m["compiled"]["s_per_step"] for name, m in last["models"].items()}
@@ -63,19 +63,20 @@ def rollout_lines(bench: dict) -> list[str]:
 
 
 def train_lines(bench: dict) -> list[str]:
-    peak = bench["machine"]["bf16_edge_layer_gflop_per_s"]
+    fast = bench.get("fast_precision", "bf16")
+    peak = bench["machine"][f"{fast}_edge_layer_gflop_per_s"]
     lines = ["", "Training step (forward, backward, Adam; `results/bench_train_step.json`, one CPU thread), "
                  "speed-up over the first version's path (fp32) at the same batch:", "",
-             "| config | batch | first version s/step | fp32 | bf16 | compiled bf16 | bound (FLOPs at the bf16 rate) | "
+             f"| config | batch | first version s/step | fp32 | bf16 | compiled {fast} | bound (FLOPs at the {fast} rate) | "
              f"compiled GFLOP/s (of {peak:.0f}) |", "|---|---|---|---|---|---|---|---|"]
     for r in bench["rows"]:
         lines.append(f"| `{r['config']}` | {r['batch_size']} | {r['first_version']['s_per_step']:.3f} | "
                      f"{r['speedup_fp32_over_first_version']:.2f}× | {r['speedup_bf16_over_first_version']:.2f}× | "
-                     f"{r['speedup_compiled_bf16_over_first_version']:.2f}× | "
+                     f"{r[f'speedup_compiled_{fast}_over_first_version']:.2f}× | "
                      f"{r['first_version']['s_per_step'] * peak / r['first_version']['gflop_per_step']:.2f}× | "
-                     f"{r['compiled_bf16']['achieved_gflop_per_s']:.0f} |")
+                     f"{r[f'compiled_{fast}']['achieved_gflop_per_s']:.0f} |")
     if all("batch_build_s" in r for r in bench["rows"]):
-        share = [r["batch_build_s"] / r["compiled_bf16"]["s_per_step"] for r in bench["rows"]]
+        share = [r["batch_build_s"] / r[f"compiled_{fast}"]["s_per_step"] for r in bench["rows"]]
         lines += ["", f"Building a training batch on the host (`graph/builder.py`, as the training process or a "
                       f"loader worker does): {min(r['batch_build_s'] for r in bench['rows']) * 1e3:.1f}–"
                       f"{max(r['batch_build_s'] for r in bench['rows']) * 1e3:.1f} ms, {min(share):.1%}–{max(share):.1%} "
@@ -108,11 +109,34 @@ def host_memory_lines(bench: dict) -> list[str]:
                 f"The benchmarks above run with the setting too."]
 
 
+def no_native_bf16_lines(train_path: Path, rollout_path: Path) -> list[str]:
+    """The same two benchmarks on a CPU without native bf16 products, where ``--precision auto`` is fp32."""
+    train, rollout = json.loads(train_path.read_text()), json.loads(rollout_path.read_text())
+    machine = train["machine"]
+    ratio = lambda r, path: r[f"speedup_{path}_over_first_version"]  # noqa: E731
+    compiled = {label: [row["models"][name]["compiled"]["speedup_vs_fea"] for row in rollout["rows"]]
+                for name, label in MODELS.items()}
+    return ["", f"On a CPU without native bf16 products (`{train_path}`, `{rollout_path}`; torch's CPU capability "
+                f"{machine['cpu_capability']}): bf16 products {machine['bf16_edge_layer_gflop_per_s']:.1f} GFLOP/s against "
+                f"fp32 {machine['fp32_edge_layer_gflop_per_s']:.1f} at a message-passing layer's shape, so `--precision auto` "
+                f"runs fp32 there. Training step over the first version: bf16 autocast "
+                f"{min(ratio(r, 'bf16') for r in train['rows']):.2f}–{max(ratio(r, 'bf16') for r in train['rows']):.2f}×, "
+                f"fp32 {min(ratio(r, 'fp32') for r in train['rows']):.2f}–{max(ratio(r, 'fp32') for r in train['rows']):.2f}×, "
+                f"compiled {train['fast_precision']} {min(ratio(r, 'compiled_' + train['fast_precision']) for r in train['rows']):.2f}–"
+                f"{max(ratio(r, 'compiled_' + train['fast_precision']) for r in train['rows']):.2f}×. Learned rollout, compiled "
+                f"{rollout['fast_precision']}, × FEA at " + ", ".join(f"{row['vertices']:,}" for row in rollout["rows"])
+                + " vertices: " + "; ".join(f"{label} " + " / ".join(f"{v:.2f}" for v in vals) for label, vals in compiled.items())
+                + "."]
+
+
 def main() -> None:
     lines = (rollout_lines(json.loads((RESULTS / "bench_rollout_vs_fea.json").read_text()))
              + train_lines(json.loads((RESULTS / "bench_train_step.json").read_text()))
              + pooling_lines(json.loads((RESULTS / "bench_pooling.json").read_text()))
              + host_memory_lines(json.loads((RESULTS / "bench_host_memory.json").read_text())))
+    train_avx2, rollout_avx2 = RESULTS / "bench_train_step_avx2.json", RESULTS / "bench_rollout_vs_fea_avx2.json"
+    if train_avx2.exists() and rollout_avx2.exists():
+        lines += no_native_bf16_lines(train_avx2, rollout_avx2)
     readme = Path("README.md")
     head, rest = readme.read_text().split("<!-- engine:start -->")
     _, tail = rest.split("<!-- engine:end -->")

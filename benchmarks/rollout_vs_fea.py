@@ -5,7 +5,8 @@ version's path and the fast path measured in the same run:
 - ``first_version``: fp32, the first version's Graph-Net block and rollout loop (every step's
   whole graph built on the host, ``first_version.py``), contact radius an absolute length (the
   config's 0.05);
-- ``fast``: bf16 autocast, the rollout engine (static graph part once, each step's batch built on
+- ``fast``: ``--precision auto`` (bf16 autocast where the device multiplies bf16 natively, fp32
+  elsewhere: ``fast_precision``), the rollout engine (static graph part once, each step's batch built on
   the device), contact radius in mean edge lengths (``contact_radius_h``, chosen so that the 1.4k
   mesh gets the same radius), so contact edges grow linearly with the mesh;
 - ``compiled``: ``fast`` plus ``torch.compile`` (``sgunet evaluate --compile``; compiled once per
@@ -26,7 +27,7 @@ floor under the step that a GPU does not lower on the host path; on the fast pat
 ``host_graph_s_per_step``, the host builder on the same graph (and a check that both build the
 same batch). Per model and size:
 the GFLOP of one step (``torch.utils.flop_counter``) and the bound it sets: a step cannot take less
-than its FLOPs at the machine's bf16 matrix-product rate (measured in the same run, ``peak.py``), so
+than its FLOPs at the machine's matrix-product rate in the fast path's precision (measured in the same run, ``peak.py``), so
 ``bound_speedup_vs_fea`` is the most any implementation of this model could reach on this device.
 
 The FEA solves the first 10 steps of the 100-step actuator path (``path_fraction`` 0.1). Prints JSON.
@@ -66,7 +67,7 @@ from sgunet.fem.scenarios import deforming_plate
 from sgunet.graph.builder import GraphBuilder, build_batch
 from sgunet.graph.hetero import build_topology
 from sgunet.mesh import mean_edge_length
-from sgunet.train.device import resolve_device
+from sgunet.train.device import effective_precision, resolve_device
 from sgunet.train.loop import ratios_of
 from sgunet.train.rollout import rollout
 from sgunet.train.simulator import LearnedSimulator
@@ -188,10 +189,11 @@ def main():
     if device.type == "cuda":
         out["card"] = torch.cuda.get_device_name(device)
     out["machine"] = machine_peaks(64, device)  # the configs' latent size
-    peak = out["machine"]["bf16_edge_layer_gflop_per_s"]
+    fast = out["fast_precision"] = effective_precision(device, "auto")
+    peak = out["machine"][f"{fast}_edge_layer_gflop_per_s"]
     radius_h, sims = args.radius_h, {}
-    paths = [("first_version", "fp32", False), ("fast", "bf16", False)] + ([] if args.no_compile else
-                                                                          [("compiled", "bf16", True)])
+    paths = [("first_version", "fp32", False), ("fast", fast, False)] + ([] if args.no_compile else
+                                                                        [("compiled", fast, True)])
     for n in args.sizes:
         traj = fea_trajectory(n, args.fea_steps, args.cache)
         h = plate_edge_length(traj)

@@ -2,7 +2,9 @@
 block: ``first_version.py``, per-tensor Adam) against today's block (and fused Adam, as in
 ``sgunet train``) in fp32, the bf16-autocast path and bf16 + ``torch.compile`` (``train.compile:
 true``; compile time reported, not counted per step), measured in the same run, with the achieved
-GFLOP/s of each (``torch.utils.flop_counter``, counted on the eager model) next to the machine's matrix-product rate measured in the same run (``peak.py``):
+GFLOP/s of each (``torch.utils.flop_counter``, counted on the eager model) next to the machine's matrix-product rate measured in the same run (``peak.py``).
+The compiled path runs in ``--precision auto`` (``fast_precision``: bf16 where the device multiplies
+bf16 natively, fp32 elsewhere, where bf16 autocast is slower than fp32), under ``compiled_<precision>``:
 2D deformable-plate configs at batch 16, 3D deforming-plate configs at batch 2; beside them
 ``batch_build_s``, building one such batch on the host (``graph/builder.py``). Prints JSON.
 
@@ -35,7 +37,7 @@ from peak import machine_peaks
 
 from sgunet.config import load_config
 from sgunet.data.generate import generate
-from sgunet.train.device import resolve_device
+from sgunet.train.device import effective_precision, resolve_device
 from sgunet.train.loop import adam, dataset_for
 from sgunet.train.simulator import LearnedSimulator
 
@@ -108,6 +110,7 @@ def main():
         out["card"] = torch.cuda.get_device_name(device)
     if not args.prepare:
         out["machine"] = machine_peaks(64, device)  # the configs' latent size
+    fast = out["fast_precision"] = effective_precision(device, "auto")
     # short paths with the per-step motion of the full ones (the continuity rule refuses big steps)
     cases = [("deformable_plate", 16, 10, {}, ("sgunet_deformable_plate", "mgn_deformable_plate")),
              ("deforming_plate", 2, 2, {"target_vertices": args.vertices_3d, "path_fraction": 0.02},
@@ -132,8 +135,8 @@ def main():
                    "fp32": measure(cfg, batch, "fp32", args.repeats, device),
                    "bf16": measure(cfg, batch, "bf16", args.repeats, device)}
             if not args.no_compile:
-                row["compiled_bf16"] = measure(cfg, batch, "bf16", args.repeats, device, compiled=True)
-            for path in ("fp32", "bf16", "compiled_bf16"):
+                row[f"compiled_{fast}"] = measure(cfg, batch, fast, args.repeats, device, compiled=True)
+            for path in ("fp32", "bf16", f"compiled_{fast}"):
                 if path in row:
                     row[f"speedup_{path}_over_first_version"] = (row["first_version"]["s_per_step"]
                                                                  / row[path]["s_per_step"])

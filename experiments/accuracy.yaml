@@ -138,3 +138,14 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8u3e3,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.003, data.noise_draw=uniform, model.node_displacement=false, "model.ratios=[8]"]}
+  # longer pushforward (4 or 8 unrolled steps without gradient, from step 250) on r8n1e3: the rollout
+  # error is a steady drift (error-growth cosine 0.91, rollout_diagnostic.py); one unrolled step shows
+  # the model an error of ~0.0002, below the input noise, so r8n1e3pf could not teach it to correct drift
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3pf4,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
+                 train.pushforward=4, train.pushforward_after=250]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3pf8,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
+                 train.pushforward=8, train.pushforward_after=250]}

@@ -20,6 +20,7 @@ from scipy import stats
 from sgunet.data.storage import TrajectoryStore
 from sgunet.mesh import OBSTACLE
 from sgunet.experiment import experiment_splits, load_spec
+from sgunet.train.loop import logged_losses
 from sgunet.train.metrics import baseline_rmse, mean_std
 from sgunet.viz.render import validation_curves
 
@@ -85,14 +86,29 @@ def best_checkpoint_minutes(rec: dict) -> float:
     return best["wall_s"] / 60
 
 
-def loss_spike(run_dir: Path) -> float:
+def loss_spike(rec: dict, runs_dir: Path) -> float | None:
     """Largest logged training loss (mean over each log interval) over the running median of the
-    ten intervals before it."""
-    import csv
-
-    losses = [float(r["loss"]) for r in csv.DictReader(open(run_dir / "log.csv")) if r["loss"]]
+    ten intervals before it: from the record's ``loss_curve``, else the run folder's ``log.csv``
+    (records from before the curve was kept), else None."""
+    log_csv = runs_dir / rec["id"] / "log.csv"
+    curve = rec.get("loss_curve") or (logged_losses(log_csv) if log_csv.exists() else None)
+    if curve is None:
+        return None
+    losses = [loss for _, loss in curve]
     ratios = [losses[i] / np.median(losses[max(0, i - 10):i]) for i in range(3, len(losses))]
     return float(max(ratios)) if ratios else float("nan")
+
+
+RECORDED_SPIKES = Path("results/accuracy/loss_spikes_recorded.json")
+
+
+def recipe_loss_spike(tag: str, rs: list, runs_dir: Path) -> float:
+    """The largest :func:`loss_spike` over a recipe's runs; for a recipe none of whose runs has its
+    loss any more, the value an earlier report computed from their logs (``RECORDED_SPIKES``)."""
+    found = [v for v in (loss_spike(r, runs_dir) for r in rs) if v is not None]
+    if found:
+        return max(found)
+    return json.loads(RECORDED_SPIKES.read_text())["max_loss_over_running_median"].get(tag, float("nan"))
 
 
 def baselines(spec, split, seed):
@@ -143,7 +159,7 @@ def main(spec_path="experiments/accuracy.yaml"):
             f"{fmt(r1, 3)} | {fmt(r10, 3)} | {fmt(r50, 3)} | {np.mean(np.array(r50) / np.array(r1)):.1f} | "
             f"{np.mean(r10) / base['test']['rest_rmse_10']:.3f} | {np.mean(r50) / base['test']['rest_rmse_50']:.3f} | "
             f"{np.mean(b1000):.4g} → {np.mean(b_end):.4g} ({100 * (1 - np.mean(b_end) / np.mean(b1000)):.0f}% better) | "
-            f"{max(loss_spike(Path(spec['runs_dir']) / r['id']) for r in rs):.1f} | "
+            f"{recipe_loss_spike(tag, rs, Path(spec['runs_dir'])):.1f} | "
             f"{np.mean([r['wall_time_s'] for r in rs]):.0f} | {p:.3g} |")
         steps = sorted(h[0])
         curves_step[tag] = [(s, float(np.mean([hh[s] for hh in h if s in hh]))) for s in steps]

@@ -5,7 +5,10 @@ Also the final error relative to the true total displacement; how alike the erro
 one step to the next (cosine of consecutive error increments over all normal nodes: near 1, a
 steady drift; near 0, noise that adds up as a random walk); and the error RMS at steps 1, 10, 25
 and the last, by band of (rest) distance to the obstacle's last position, next to the true
-displacement's RMS there (the error against the motion it should follow). Prints JSON.
+displacement's RMS there (the error against the motion it should follow); and per step, the RMS
+over normal nodes of the true step x^{t+1} - x^t, of the rollout's own step, of the model's step
+from the true state x^t (one step, teacher-forced) and of that step's error: whether a step is
+too short, too long or misdirected, before any error has accumulated. Prints JSON.
 
 Usage: python experiments/rollout_diagnostic.py RUN [--data data/accuracy2d]"""
 import argparse
@@ -41,6 +44,7 @@ BANDS = ((0, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, np.inf))
 def main():
     args, sim, ds = validation_run()
     corrected, final, cosines = [], [], []
+    per_step = {"true_step_rms": [], "rollout_step_rms": [], "one_step_rms": [], "one_step_error_rms": []}
     squares = {band: {"error": [], "displacement": []} for band in BANDS}  # per plate: [steps] mean squares
     for k in range(min(10, len(ds.items))):
         traj, topo = ds.trajectory(k), ds.topology(k)
@@ -48,6 +52,16 @@ def main():
         pred, _ = rollout(sim, traj, topo, ds.radius(k))
         normal = topo.node_type == NORMAL
         builder = GraphBuilder([topo], [mesh_pos], [ds.radius(k)])
+        rms = lambda v: float(np.sqrt((v[normal] ** 2).sum(-1).mean()))  # noqa: E731
+        steps = {key: [] for key in per_step}
+        for t in range(len(pred) - 1):
+            one = learned_step(sim, builder, torch.from_numpy(world[t]), torch.from_numpy(world[t + 1]),
+                               torch.from_numpy(world[t - 1 if t else 0]) if sim.history else None).numpy() - world[t]
+            for key, v in (("true_step_rms", world[t + 1] - world[t]), ("rollout_step_rms", pred[t + 1] - pred[t]),
+                           ("one_step_rms", one), ("one_step_error_rms", one - (world[t + 1] - world[t]))):
+                steps[key].append(rms(v))
+        for key, v in steps.items():
+            per_step[key].append(v)
         for t in (5, 25, 45):
             x = learned_step(sim, builder, torch.from_numpy(pred[t]), torch.from_numpy(world[t + 1]),
                              torch.from_numpy(pred[t - 1]) if sim.history else None).numpy()
@@ -86,7 +100,9 @@ def main():
         "error_growth_cosine_of_consecutive_steps": {
             "mean": float(mean_cosine.mean()), "first_10_steps": float(mean_cosine[:10].mean()),
             "last_10_steps": float(mean_cosine[-10:].mean())},
-        "error_by_distance_to_obstacle": by_band}, indent=2))
+        "error_by_distance_to_obstacle": by_band,
+        "per_step_mean_over_plates": {key: np.mean([v[:length + 1] for v in values], axis=0).tolist()
+                                      for key, values in per_step.items()}}, indent=2))
 
 
 if __name__ == "__main__":

@@ -1,13 +1,18 @@
 """Device and precision paths: everything that can run on a CPU runs here; CUDA tests skip cleanly."""
+import contextlib
+import json
+import logging
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import torch
 
 from sgunet.config import load_config
 from sgunet.train.dataset import TrajectoryDataset
-from sgunet.train.device import resolve_device
+from sgunet.train import device as device_module
+from sgunet.train.device import autocast, effective_precision, native_bf16, resolve_device
 from sgunet.train.evaluate import evaluate_run, load_run
 from sgunet.train.loop import train
 
@@ -32,6 +37,35 @@ def test_cuda_without_cuda_is_a_one_line_error(plate_data, tmp_path):
     assert r.returncode == 2
     lines = [ln for ln in r.stderr.strip().splitlines() if ln]
     assert len(lines) == 1 and "--device cuda: CUDA is not available" in lines[0] and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_auto_precision_is_bf16_only_where_native(native, monkeypatch, caplog):
+    cpu = torch.device("cpu")
+    monkeypatch.setattr(device_module, "native_bf16", lambda device: native)
+    device_module._warn_emulated_bf16.cache_clear()
+    assert effective_precision(cpu, "auto") == ("bf16" if native else "fp32")
+    assert isinstance(autocast(cpu, "auto"), torch.autocast if native else contextlib.nullcontext)
+    assert effective_precision(cpu, "fp32") == "fp32"
+    with caplog.at_level(logging.WARNING, logger="sgunet.train.device"):
+        assert effective_precision(cpu, "bf16") == effective_precision(cpu, "bf16") == "bf16"  # as asked
+    warnings = [r.getMessage() for r in caplog.records if "no native bf16" in r.getMessage()]
+    assert len(warnings) == (0 if native else 1), warnings  # once per device
+    device_module._warn_emulated_bf16.cache_clear()
+
+
+@pytest.mark.skipif(not Path("/proc/cpuinfo").exists(), reason="reads the CPU's flags from /proc/cpuinfo (Linux)")
+def test_native_bf16_agrees_with_the_cpu_flags():
+    flags = set(next(ln for ln in Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("flags")).split())
+    assert native_bf16(torch.device("cpu")) == bool(flags & {"avx512_bf16", "amx_bf16", "amx_tile"})
+
+
+def test_training_records_the_precision_that_ran(plate_data, tmp_path):
+    c = load_config("sgunet_deformable_plate", FAST)
+    summary = train(c, plate_data, tmp_path / "r", steps=2, progress=False, device="cpu", precision="auto")
+    assert summary["config"]["train"]["precision"] == "auto"
+    assert summary["precision_ran"] == ("bf16" if native_bf16(torch.device("cpu")) else "fp32")
+    assert json.loads((tmp_path / "r" / "summary.json").read_text())["precision_ran"] == summary["precision_ran"]
 
 
 def _fixed_loss(sim, data, c):

@@ -8,7 +8,8 @@ from sgunet.experiment import run_experiment, run_list, summarize
 def _spec(tmp_path, plate_data, name, grid, pretrained=None):
     spec = {"name": name, "data": str(plate_data), "out": str(tmp_path / "results" / name),
             "runs_dir": str(tmp_path / "runs" / name), "steps": 6, "evaluate": ["test"], "evaluate_limit": 1,
-            "overrides": ["model.latent=16", "train.batch_size=2", "train.valid_every=3", "train.valid_trajectories=1"],
+            "overrides": ["model.latent=16", "train.batch_size=2", "train.valid_every=3", "train.valid_trajectories=1",
+                          "train.log_every=2"],
             "models": {"sgunet": "sgunet_deformable_plate"}, "grid": grid}
     if pretrained:
         spec["pretrained"] = pretrained
@@ -30,6 +31,10 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     assert sorted(run_experiment(ft, jobs=1)) == ["sgunet_scratch_f1_s1", "sgunet_uniform_f1_s1"]  # the rest is kept
     result = json.loads((tmp_path / "results" / "ft" / "runs" / "sgunet_uniform_f2_s1.json").read_text())
     assert result["train_trajectories"] == 3 and result["scores"]["test"]["rmse_all"]["n"] == 1
+    # the record keeps the logged training loss, so reports need no run folder (runs/ is not committed)
+    log_csv = (tmp_path / "runs" / "ft" / "sgunet_uniform_f2_s1" / "log.csv").read_text().splitlines()[1:]
+    logged = [[int(r.split(",")[0]), float(r.split(",")[1])] for r in log_csv if r.split(",")[1]]
+    assert [s for s, _ in result["loss_curve"]] == [2, 4, 6] and result["loss_curve"] == logged
     table = (tmp_path / "results" / "ft" / "table.md").read_text()
     assert "| sgunet | Fine-tuned (uni) |" in table and "1/2 data" in table
 

@@ -322,8 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_engine_options(s, precision: bool = True, compile: bool = False) -> None:
     s.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda or cuda:K")
     if precision:
-        s.add_argument("--precision", choices=["fp32", "bf16"],
-                       help="model arithmetic: bf16 autocast for the MLPs (default: the config's, fp32)")
+        s.add_argument("--precision", choices=["fp32", "bf16", "auto"],
+                       help="model arithmetic: bf16 autocast for the MLPs, or auto: bf16 where the CPU/GPU "
+                            "multiplies bf16 natively (AVX512-BF16, AMX, CUDA), else fp32 (default: the config's, fp32)")
     if compile:
         s.add_argument("--compile", action="store_true",
                        help="torch.compile the model (slow first step; faster rollouts, see benchmarks/rollout_vs_fea.py)")

@@ -68,7 +68,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     from .config import load_config
     from .train.evaluate import evaluate_run
     from .train.finetune import make_prepare
-    from .train.loop import train
+    from .train.loop import logged_losses, train
 
     torch.set_num_threads(1)
     cfg = load_config(spec["models"][run["model"]], list(spec.get("overrides", [])) + run["overrides"])
@@ -89,7 +89,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     return {**run, "experiment": spec["name"], "config": cfg, "steps": spec["steps"],
             "train_trajectories": summary["train_trajectories"], "wall_time_s": time.perf_counter() - t0,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
-            "data": str(spec["data"])}
+            "loss_curve": logged_losses(run_dir / "log.csv"), "data": str(spec["data"])}
 
 
 def _job(args):

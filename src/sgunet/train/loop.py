@@ -19,7 +19,7 @@ import torch
 from .dataset import StepBatchSampler, TrajectoryDataset
 from ..graph.batch import GraphBatch
 from ..graph.builder import GraphBuilder, stacked
-from .device import resolve_device
+from .device import effective_precision, resolve_device
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
 from .rollout import learned_step, rollout_many, score_rollout
 from .simulator import LearnedSimulator
@@ -361,6 +361,12 @@ class _RunLog:
         self._row([step, "", "", "", rmse])
 
 
+def logged_losses(log_csv: str | Path) -> list[list[float]]:
+    """[[step, mean training loss of the interval ending there], ...] from a run's ``log.csv``."""
+    with open(log_csv, newline="") as f:
+        return [[int(r["step"]), float(r["loss"])] for r in csv.DictReader(f) if r["loss"]]
+
+
 def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | None = None, seed: int | None = None,
           fraction: int = 1, resume: bool = False, prepare: Callable | None = None, progress: bool = True, splits: dict | None = None,
           device: str | None = None, precision: str | None = None) -> dict:
@@ -369,8 +375,9 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     ``prepare(simulator) -> (regularizer | None, report | None)`` initialises the model before
     training (fine-tuning: transfer mapping and the L2-SP penalty). ``splits`` = {"train": items,
     "valid": items} replaces the stored splits (see ``data.splits.reshuffled_splits``).
-    ``device`` (auto|cpu|cuda[:k]) and ``precision`` (fp32|bf16) override ``train.device`` /
-    ``train.precision`` of the config.
+    ``device`` (auto|cpu|cuda[:k]) and ``precision`` (fp32|bf16|auto) override ``train.device`` /
+    ``train.precision`` of the config; the summary records the precision that ran (``auto``
+    resolved on this device).
     """
     from tqdm import tqdm
 
@@ -381,6 +388,8 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     out = Path(out_dir)
     run_device = _run_device(device or tc.get("device", "auto"))
     rank, world = _distributed(run_device)
+    ran_in = effective_precision(run_device, tc["precision"])
+    log.info("%s: training on %s in %s (precision %s)", out, run_device, ran_in, tc["precision"])
     if rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     run = _Optimisation(cfg, prepare, run_device)
@@ -442,7 +451,7 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
                "train_trajectories": len(train_set.items), "valid_trajectories": len(valid_set.items),
                "train_items": train_set.items, "valid_items": valid_set.items,
                "wall_time_s": run.clock.elapsed(), "best_valid_rmse": run.best, "history": run.history,
-               "world_size": world}
+               "world_size": world, "device": str(run_device), "precision_ran": ran_in}
     if world > 1:
         summary["ddp_replicas_identical"] = _replicas_identical(run.simulator)
     if run.report is not None:
