@@ -7,11 +7,14 @@ import torch
 from sgunet.train.device import native_bf16
 
 
-def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, device: torch.device, repeats: int = 10) -> float:
-    """GFLOP/s of ``[rows, inner] @ [inner, cols]`` in ``dtype`` on ``device`` (median of ``repeats``)."""
+def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, device: torch.device, repeats: int = 10,
+                     budget_s: float = 5.0) -> float:
+    """GFLOP/s of ``[rows, inner] @ [inner, cols]`` in ``dtype`` on ``device``: the median of up to
+    ``repeats`` timed products after two warm-ups, fewer where they would take over ``budget_s``
+    (bf16 without native support: a 2048³ product takes about a minute on one thread)."""
     a = torch.randn(rows, inner, device=device).to(dtype)
     b = torch.randn(inner, cols, device=device).to(dtype)
-    times = []
+    times, spent = [], 0.0
     for i in range(repeats + 2):
         if device.type == "cuda":
             torch.cuda.synchronize()
@@ -19,8 +22,12 @@ def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, devic
         a @ b
         if device.type == "cuda":
             torch.cuda.synchronize()
-        if i >= 2:  # the first two warm up the kernels
-            times.append(time.perf_counter() - t0)
+        dt = time.perf_counter() - t0
+        spent += dt
+        if i >= 2 or spent > budget_s:  # the first two warm up the kernels, unless they are that slow
+            times.append(dt)
+        if spent > budget_s and times:
+            break
     return 2 * rows * inner * cols / sorted(times)[len(times) // 2] / 1e9
 
 

@@ -114,8 +114,8 @@ def no_native_bf16_lines(train_path: Path, rollout_path: Path) -> list[str]:
     train, rollout = json.loads(train_path.read_text()), json.loads(rollout_path.read_text())
     machine = train["machine"]
     ratio = lambda r, path: r[f"speedup_{path}_over_first_version"]  # noqa: E731
-    compiled = {label: [row["models"][name]["compiled"]["speedup_vs_fea"] for row in rollout["rows"]]
-                for name, label in MODELS.items()}
+    compiled = {label: [(row["models"][name]["compiled"]["speedup_vs_fea"], row["models"][name]["bound_speedup_vs_fea"])
+                        for row in rollout["rows"]] for name, label in MODELS.items()}
     return ["", f"On a CPU without native bf16 products (`{train_path}`, `{rollout_path}`; torch's CPU capability "
                 f"{machine['cpu_capability']}): bf16 products {machine['bf16_edge_layer_gflop_per_s']:.1f} GFLOP/s against "
                 f"fp32 {machine['fp32_edge_layer_gflop_per_s']:.1f} at a message-passing layer's shape, so `--precision auto` "
@@ -125,8 +125,10 @@ def no_native_bf16_lines(train_path: Path, rollout_path: Path) -> list[str]:
                 f"compiled {train['fast_precision']} {min(ratio(r, 'compiled_' + train['fast_precision']) for r in train['rows']):.2f}–"
                 f"{max(ratio(r, 'compiled_' + train['fast_precision']) for r in train['rows']):.2f}×. Learned rollout, compiled "
                 f"{rollout['fast_precision']}, × FEA at " + ", ".join(f"{row['vertices']:,}" for row in rollout["rows"])
-                + " vertices: " + "; ".join(f"{label} " + " / ".join(f"{v:.2f}" for v in vals) for label, vals in compiled.items())
-                + "."]
+                + " vertices (in brackets the bound, the step's FLOPs at the fp32 rate): "
+                + "; ".join(f"{label} " + " / ".join(f"{v:.2f} ({b:.2f})" for v, b in vals) for label, vals in compiled.items())
+                + f". Without bf16 hardware no implementation of these models gets past "
+                  f"{max(b for vals in compiled.values() for _, b in vals):.2f}× the FEA at these sizes on one core."]
 
 
 def main() -> None:

@@ -44,7 +44,8 @@ def check_precision(precision: str) -> str:
 def native_bf16(device: torch.device) -> bool:
     """Whether ``device`` multiplies bf16 matrices in hardware: a CUDA card that supports bf16
     without emulation, or a CPU with AVX512-BF16 or AMX. Elsewhere oneDNN converts every element
-    and a bf16 product runs ~10x slower than fp32 (an AVX2-only EPYC here: 3 against 39 GFLOP/s)."""
+    and bf16 products run an order of magnitude slower than fp32 (an AVX2-only CPU:
+    ``results/bench_train_step_avx2.json``, ``machine``)."""
     if device.type == "cuda":
         return torch.cuda.is_bf16_supported(including_emulation=False)
     return device.type == "cpu" and (torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported())
