@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # GPU check, at most 8 minutes on one GPU: the CUDA tests, both benchmarks on the GPU, a 2-minute
-# training run, DDP on one GPU against no DDP; writes gpu/*.json under $OUT (the device tool's
-# folder that comes back) or results/, each with the card's name. Commit them as results/gpu/.
+# training run (--precision auto: bf16 on cards that have it), DDP on one GPU against no DDP;
+# writes gpu/*.json under $OUT (the device tool's folder that comes back) or results/, each with
+# the card's name. Commit them as results/gpu/.
 #
 # The GPU machine needs nothing installed beyond its own PyTorch, NumPy, SciPy, h5py, PyYAML,
 # matplotlib, tqdm and pytest: the code runs from src/, and what needs gmsh or our FEA was made by
@@ -33,11 +34,11 @@ timeout $limit python3 benchmarks/rollout_vs_fea.py --device "$device" --sizes $
   --cache "$prep/plates3d" > "$out/rollout_vs_fea.json"
 runs=$(mktemp -d)
 timeout $limit python3 -m sgunet train sgunet_deformable_plate --data "$prep/plate2d" --out "$runs/run" --steps $train_steps \
-  --device "$device" train.batch_size=16 train.valid_every=500 train.valid_trajectories=4 train.valid_batch=4 train.loader_workers=$workers >/dev/null
+  --device "$device" --precision auto train.batch_size=16 train.valid_every=500 train.valid_trajectories=4 train.valid_batch=4 train.loader_workers=$workers >/dev/null
 python3 - "$card" "$runs/run/summary.json" > "$out/train_run.json" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[2]))
-print(json.dumps({"card": sys.argv[1], "loader_workers": s["config"]["train"]["loader_workers"],
+print(json.dumps({"card": sys.argv[1], "loader_workers": s["config"]["train"]["loader_workers"], "precision_ran": s["precision_ran"],
                   "steps": s["steps"], "wall_time_s": s["wall_time_s"],
                   "steps_per_s": s["steps"] / s["wall_time_s"], "best_valid_rmse": s["best_valid_rmse"]}, indent=2))
 PY
