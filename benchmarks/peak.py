@@ -26,7 +26,7 @@ def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, devic
         spent += dt
         if i >= 2 or spent > budget_s:  # the first two warm up the kernels, unless they are that slow
             times.append(dt)
-        if spent > budget_s and times:
+        if spent > budget_s:
             break
     return 2 * rows * inner * cols / sorted(times)[len(times) // 2] / 1e9
 

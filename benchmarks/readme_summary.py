@@ -112,18 +112,18 @@ def host_memory_lines(bench: dict) -> list[str]:
 def no_native_bf16_lines(train_path: Path, rollout_path: Path) -> list[str]:
     """The same two benchmarks on a CPU without native bf16 products, where ``--precision auto`` is fp32."""
     train, rollout = json.loads(train_path.read_text()), json.loads(rollout_path.read_text())
-    machine = train["machine"]
-    ratio = lambda r, path: r[f"speedup_{path}_over_first_version"]  # noqa: E731
+    machine, fast = train["machine"], train["fast_precision"]
+
+    def span(path: str) -> str:  # the training rows' speed-ups of one path over the first version
+        values = [r[f"speedup_{path}_over_first_version"] for r in train["rows"]]
+        return f"{min(values):.2f}–{max(values):.2f}×"
     compiled = {label: [(row["models"][name]["compiled"]["speedup_vs_fea"], row["models"][name]["bound_speedup_vs_fea"])
                         for row in rollout["rows"]] for name, label in MODELS.items()}
     return ["", f"On a CPU without native bf16 products (`{train_path}`, `{rollout_path}`; torch's CPU capability "
                 f"{machine['cpu_capability']}): bf16 products {machine['bf16_edge_layer_gflop_per_s']:.1f} GFLOP/s against "
                 f"fp32 {machine['fp32_edge_layer_gflop_per_s']:.1f} at a message-passing layer's shape, so `--precision auto` "
-                f"runs fp32 there. Training step over the first version: bf16 autocast "
-                f"{min(ratio(r, 'bf16') for r in train['rows']):.2f}–{max(ratio(r, 'bf16') for r in train['rows']):.2f}×, "
-                f"fp32 {min(ratio(r, 'fp32') for r in train['rows']):.2f}–{max(ratio(r, 'fp32') for r in train['rows']):.2f}×, "
-                f"compiled {train['fast_precision']} {min(ratio(r, 'compiled_' + train['fast_precision']) for r in train['rows']):.2f}–"
-                f"{max(ratio(r, 'compiled_' + train['fast_precision']) for r in train['rows']):.2f}×. Learned rollout, compiled "
+                f"runs fp32 there. Training step over the first version: bf16 autocast {span('bf16')}, fp32 {span('fp32')}, "
+                f"compiled {fast} {span('compiled_' + fast)}. Learned rollout, compiled "
                 f"{rollout['fast_precision']}, × FEA at " + ", ".join(f"{row['vertices']:,}" for row in rollout["rows"])
                 + " vertices (in brackets the bound, the step's FLOPs at the fp32 rate): "
                 + "; ".join(f"{label} " + " / ".join(f"{v:.2f} ({b:.2f})" for v, b in vals) for label, vals in compiled.items())

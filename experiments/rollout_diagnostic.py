@@ -53,15 +53,15 @@ def main():
         normal = topo.node_type == NORMAL
         builder = GraphBuilder([topo], [mesh_pos], [ds.radius(k)])
         rms = lambda v: float(np.sqrt((v[normal] ** 2).sum(-1).mean()))  # noqa: E731
-        steps = {key: [] for key in per_step}
+        for values in per_step.values():
+            values.append([])  # this plate's curve
         for t in range(len(pred) - 1):
+            true = world[t + 1] - world[t]
             one = learned_step(sim, builder, torch.from_numpy(world[t]), torch.from_numpy(world[t + 1]),
                                torch.from_numpy(world[t - 1 if t else 0]) if sim.history else None).numpy() - world[t]
-            for key, v in (("true_step_rms", world[t + 1] - world[t]), ("rollout_step_rms", pred[t + 1] - pred[t]),
-                           ("one_step_rms", one), ("one_step_error_rms", one - (world[t + 1] - world[t]))):
-                steps[key].append(rms(v))
-        for key, v in steps.items():
-            per_step[key].append(v)
+            for key, v in (("true_step_rms", true), ("rollout_step_rms", pred[t + 1] - pred[t]),
+                           ("one_step_rms", one), ("one_step_error_rms", one - true)):
+                per_step[key][-1].append(rms(v))
         for t in (5, 25, 45):
             x = learned_step(sim, builder, torch.from_numpy(pred[t]), torch.from_numpy(world[t + 1]),
                              torch.from_numpy(pred[t - 1]) if sim.history else None).numpy()
