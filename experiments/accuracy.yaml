@@ -149,3 +149,25 @@ grid:
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
                  train.pushforward=8, train.pushforward_after=250]}
+  # smooth input noise (data.smooth_noise_std: a field zero on the clamp and kinematic nodes, RMS drawn
+  # from [0, std]) on the best recipe r8n1e3: its rollout error is a coherent drift (consecutive error
+  # increments' cosine 0.93), a field that white noise of 0.001 never shows it. On Table 1's ratio-2
+  # model smooth noise of 0.005 cut rmse_50 / rmse_1 from 63 to 36 (sn5 against lr1e3nodisp)
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3sn3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", data.smooth_noise_std=0.003]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3sn6,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", data.smooth_noise_std=0.006]}
+  # unrolled training (train.unroll: the loss of 2 or 3 consecutive steps of the model's own
+  # rollout, gradient through all of them, from step 250) on r8n1e3: pushforward's stop-gradient
+  # shows the model its own error but cannot teach the earlier step to avoid it; the drift is one
+  # systematic error repeated step after step, which a loss over several steps charges to that step
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3u2,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
+                 train.unroll=2, train.unroll_after=250]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3u3,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
+                 train.unroll=3, train.unroll_after=250]}

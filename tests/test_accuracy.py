@@ -1,4 +1,4 @@
-"""Learnable data (the continuity rule), the trivial predictors, and the pushforward recipe."""
+"""Learnable data (the continuity rule), the trivial predictors, and the pushforward and unrolled recipes."""
 import numpy as np
 import pytest
 import torch
@@ -8,7 +8,7 @@ from sgunet.train.dataset import TrajectoryDataset
 from sgunet.fem import scenarios
 from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, largest_step_jump
 from sgunet.graph.builder import GraphBuilder
-from sgunet.train.loop import _lr_lambda, pushforward_batch
+from sgunet.train.loop import _lr_lambda, pushforward_batch, unrolled_loss
 from sgunet.train.metrics import baseline_rmse, trivial_predictions
 from sgunet.train.rollout import learned_step, rollout, rollout_many
 from sgunet.train.simulator import LearnedSimulator
@@ -87,6 +87,35 @@ def test_lr_warmup_then_cosine():
     assert f(10) == pytest.approx(1.0) and f(60) == pytest.approx(0.55) and f(110) == pytest.approx(0.1)
     g = _lr_lambda({"lr": 1.0, "lr_final": 0.01}, 100)
     assert g(0) == 1.0 and g(50) == pytest.approx(0.1) and g(100) == pytest.approx(0.01)
+
+
+def test_unrolled_loss_scores_the_models_own_steps_with_gradient_through_them(plate_data):
+    torch.manual_seed(0)
+    sim = LearnedSimulator(small_cfg())
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12, noise_std=0.001)
+    last = int(ds.offsets[1]) - 1  # trajectory 0's last step: its window is moved back to fit
+    items = [(3, 7), (last, 8)]
+    torch.testing.assert_close(unrolled_loss(sim, ds, items, 1), sim(ds[items]))
+    loss = unrolled_loss(sim, ds, items, 2)
+    # by hand: step 1 from the noisy true states at t0 = 3 and steps - 2; step 2 from the model's x^{t0+1}
+    traj = ds.trajectory(0)
+    world = torch.from_numpy(traj["world_pos"].astype(np.float64))
+    t0s = [3, ds.steps[0] - 2]
+    builder = GraphBuilder([ds.topology(0)] * 2, [traj["mesh_pos"].astype(np.float64)] * 2, [0.12] * 2)
+    x = torch.cat([torch.from_numpy(ds.noisy_state(0, t0, seed)) for t0, seed in zip(t0s, (7, 8))])
+    at = lambda offset: torch.cat([world[t0 + offset] for t0 in t0s])  # noqa: E731
+    first = sim(builder.batch(x, at(1)))
+    with torch.no_grad():
+        x1 = learned_step(sim, builder, x, at(1))
+    second = sim(builder.batch(x1, at(2)))
+    torch.testing.assert_close(loss, (first + second) / 2)
+    # the gradient reaches the first step through the state it handed on: unlike a detached x^{t0+1}
+    params = [p for p in sim.model.parameters() if p.requires_grad]
+    through = torch.autograd.grad(loss, params)
+    cut = torch.autograd.grad((first + second) / 2, params)
+    assert any(not torch.allclose(a, b) for a, b in zip(through, cut))
+    with pytest.raises(ValueError, match="train.unroll=60 needs trajectories"):
+        unrolled_loss(sim, ds, items, 60)
 
 
 def test_pushforward_inputs_are_the_models_own_step(plate_data):

@@ -258,3 +258,12 @@ def test_batched_validation_equals_one_at_a_time(plate_data):
     sim(fixed_batch(plate_data, c), accumulate=True)
     assert len(ds.items) == 2
     assert validate(sim, ds, 2, batch=2) == pytest.approx(validate(sim, ds, 2), rel=1e-5)
+
+
+def test_unrolled_training_runs_and_refuses_pushforward(plate_data, tmp_path):
+    summary = train(cfg(extra=["train.unroll=2", "train.unroll_after=3"]), plate_data, tmp_path / "u", steps=6,
+                    progress=False)
+    assert summary["steps"] == 6 and np.isfinite(summary["best_valid_rmse"])
+    with pytest.raises(ValueError, match="train.unroll runs without train.pushforward"):
+        train(cfg(extra=["train.unroll=2", "train.pushforward=1"]), plate_data, tmp_path / "p", steps=2, progress=False)
+    assert not (tmp_path / "p").exists()

@@ -43,7 +43,7 @@ SCHEMA = {
               "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG,
               "valid_every": INT, "valid_trajectories": INT, "valid_steps": (INT, None), "log_every": INT,
               "checkpoint_every": INT, "seed": INT, "fraction": INT, "precision": ("fp32", "bf16", "auto"), "device": TEXT,
-              "pushforward": INT, "pushforward_after": INT, "compile": FLAG, "ema_decay": NUMBER, "minutes": NUMBER,
+              "pushforward": INT, "pushforward_after": INT, "unroll": INT, "unroll_after": INT, "compile": FLAG, "ema_decay": NUMBER, "minutes": NUMBER,
               "loader_workers": INT, "valid_batch": INT},
     "transfer": {"mapping": ("uniform", "first-n"), "l2sp": NUMBER, "keep_io": FLAG},
 }

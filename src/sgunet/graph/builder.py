@@ -142,6 +142,7 @@ class GraphBuilder:
     def contact(self, elem_pos: torch.Tensor) -> torch.Tensor:
         """Contact edges of every graph at element positions ``elem_pos`` [C, d], batch-indexed [2, E]."""
         parts = []
+        elem_pos = elem_pos.detach()  # which pairs are in contact is a discrete choice: no gradient
         for g, (lo, hi) in enumerate(self.elem_ranges):
             if self.search_on_host:
                 local = torch.from_numpy(contact_edges(elem_pos[lo:hi].numpy(), self.body[g], self.radii[g]))

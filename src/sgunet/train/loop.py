@@ -21,7 +21,7 @@ from ..graph.batch import GraphBatch
 from ..graph.builder import GraphBuilder, stacked
 from .device import effective_precision, resolve_device
 from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
-from .rollout import learned_step, rollout_many, score_rollout
+from .rollout import advanced, learned_step, rollout_many, score_rollout
 from .simulator import LearnedSimulator
 
 log = logging.getLogger(__name__)
@@ -190,6 +190,35 @@ def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, i
     return builder.batch(x, world([t + 1 for _, t in located]), previous)
 
 
+def unrolled_loss(simulator: LearnedSimulator, dataset: TrajectoryDataset, items: list, unroll: int) -> torch.Tensor:
+    """The training loss of ``unroll`` consecutive steps of the model's own rollout, with the
+    gradient through all of them (backpropagation through time, "unrolled training": Um et al.
+    2020, List et al. 2022). Each sample (trajectory k, step t) starts from the noisy true state at
+    t0 = min(t, its last step - unroll + 1) and is rolled ``unroll`` steps; each step is scored
+    against the true next state from where the model has got to, so the loss is the position error
+    after every step, and its gradient reaches the earlier steps that caused it (pushforward's
+    stop-gradient cuts that path). The mean of the steps' losses; the normalisers accumulate the
+    first step only (true states). Built on the simulator's device."""
+    device = simulator.device
+    located = [dataset.locate(index) for index, _ in items]
+    ks = [k for k, _ in located]
+    starts = [min(t, dataset.steps[k] - unroll) for k, t in located]
+    if min(starts) < 0:
+        raise ValueError(f"train.unroll={unroll} needs trajectories of at least {unroll} steps; "
+                         f"{dataset.store.root} has one of {min(dataset.steps[k] for k in ks)}")
+    builder = GraphBuilder([dataset.topology(k) for k in ks],
+                           [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
+                           [dataset.radius(k) for k in ks], device)
+    x = stacked([dataset.noisy_state(k, t0, seed) for k, t0, (_, seed) in zip(ks, starts, items)], device)
+    total = 0.0
+    for j in range(unroll):
+        x_next = stacked([dataset.trajectory(k)["world_pos"][t0 + j + 1] for k, t0 in zip(ks, starts)], device)
+        loss, delta = simulator.loss_and_delta(builder.batch(x, x_next), accumulate=j == 0)
+        total = total + loss
+        x = advanced(builder, x, x_next, delta)
+    return total / unroll
+
+
 def _resolved(cfg: dict, steps, seed, fraction: int, precision) -> dict:
     """The config this run records: steps, seed, fraction and precision filled in."""
     tc = cfg["train"]
@@ -274,10 +303,11 @@ class _Optimisation:
         """The simulator with the weights to validate and ship: the averaged ones when there are."""
         return nullcontext(self.simulator) if self.average is None else self.average.applied(self.simulator)
 
-    def step(self, model, batch: GraphBatch) -> float:
-        """One Adam step on ``batch`` (``model``: the simulator or its DDP wrapper); the data loss."""
+    def step(self, data_loss: Callable[[], torch.Tensor]) -> float:
+        """One Adam step on the loss that ``data_loss()`` computes (with the simulator in training
+        mode); returns that loss."""
         self.simulator.train()
-        loss = model(batch, accumulate=True)
+        loss = data_loss()
         total = loss + (self.regularizer(self.simulator.model) if self.regularizer is not None else 0.0)
         self.optimizer.zero_grad(set_to_none=True)
         total.backward()
@@ -388,6 +418,8 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     out = Path(out_dir)
     run_device = _run_device(device or tc.get("device", "auto"))
     rank, world = _distributed(run_device)
+    if int(tc.get("unroll", 1)) > 1 and (tc.get("pushforward", 0) or world > 1 or cfg["model"].get("history")):
+        raise ValueError("train.unroll runs without train.pushforward, DDP and model.history")
     ran_in = effective_precision(run_device, tc["precision"])
     log.info("%s: training on %s in %s (precision %s)", out, run_device, ran_in, tc["precision"])
     if rank == 0:
@@ -407,21 +439,25 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     if world > 1:
         model = torch.nn.parallel.DistributedDataParallel(
             run.simulator, device_ids=[run_device.index] if run_device.type == "cuda" else None)
-    unroll = int(tc.get("pushforward", 0))
+    unroll, unroll_loss = int(tc.get("pushforward", 0)), int(tc.get("unroll", 1))
     runlog = _RunLog(out, steps, lines=not progress)
     bar = tqdm(total=steps, initial=run.start, desc=f"train {cfg.get('name', '')}", disable=not progress or rank != 0)
     step = run.start
     sampler = StepBatchSampler(len(train_set), tc["batch_size"], seed, run.start, steps, rank)
     run.clock.resume_at(run.start_wall_s)  # the budget counts training and validation, not the set-up
-    workers = 0 if unroll > 0 else int(tc.get("loader_workers", 0))  # pushforward needs the model: here
+    # pushforward and unrolled losses need the model: their batches are built here
+    workers = 0 if unroll > 0 or unroll_loss > 1 else int(tc.get("loader_workers", 0))
     for items, batch in ([] if run.clock.spent() else training_batches(train_set, sampler, workers, run_device)):
-        if batch is None and unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
-            batch = pushforward_batch(run.simulator, train_set, items, unroll)
-        elif batch is None:
-            batch = train_set[items]
-        if run_device.type == "cuda" and batch.x_mesh.device.type == "cpu":
-            batch = (batch if workers else batch.pin_memory()).to(run_device, non_blocking=True)
-        runlog.losses.append(run.step(model, batch))
+        if unroll_loss > 1 and step >= int(tc.get("unroll_after", 0)):
+            runlog.losses.append(run.step(lambda: unrolled_loss(run.simulator, train_set, items, unroll_loss)))
+        else:
+            if batch is None and unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
+                batch = pushforward_batch(run.simulator, train_set, items, unroll)
+            elif batch is None:
+                batch = train_set[items]
+            if run_device.type == "cuda" and batch.x_mesh.device.type == "cpu":
+                batch = (batch if workers else batch.pin_memory()).to(run_device, non_blocking=True)
+            runlog.losses.append(run.step(lambda: model(batch, accumulate=True)))
         step += 1
         bar.update(1)
         last = step == steps or (run.clock.budget_s is not None and _agreed(run.clock.spent(), world, run_device))

@@ -35,8 +35,14 @@ def learned_step(simulator: LearnedSimulator | None, builder: GraphBuilder, x: t
         raise ValueError("a simulator with model.history needs the previous states x^{t-1}")
     batch = builder.batch(x, x_next, previous)
     delta = predict_delta(batch) if predict_delta is not None else simulator.predict_delta(batch)
-    y = torch.where(builder.kinematic[:, None], x_next, x + delta.to(x.device, torch.float64))
+    y = advanced(builder, x, x_next, delta)
     return y if active is None else torch.where(active[:, None], y, x)
+
+
+def advanced(builder: GraphBuilder, x: torch.Tensor, x_next: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
+    """x^{t+1} [N, d] float64: x^t + the predicted ``delta`` [N, d] at normal nodes, ``x_next`` (the
+    prescribed motion) at kinematic ones."""
+    return torch.where(builder.kinematic[:, None], x_next, x + delta.to(x.device, torch.float64))
 
 
 @torch.no_grad()

@@ -78,6 +78,11 @@ class LearnedSimulator(nn.Module):
 
     def forward(self, batch: GraphBatch, accumulate: bool = False) -> torch.Tensor:
         """Training loss: MSE of normalised Delta x over non-kinematic V^M (and V^E)."""
+        return self.loss_and_delta(batch, accumulate)[0]
+
+    def loss_and_delta(self, batch: GraphBatch, accumulate: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """The training loss (``forward``) and the predicted Delta x of mesh nodes in data units
+        [N, d], with gradient: an unrolled training step goes on from that prediction."""
         inputs = self._inputs(batch, accumulate)
         if accumulate:
             self.normalizers.target_mesh.accumulate(batch.target_mesh[batch.mask_mesh])
@@ -90,7 +95,7 @@ class LearnedSimulator(nn.Module):
             err_elem = (pred_elem - self.normalizers.target_elem(batch.target_elem)) ** 2
             total = total + err_elem[batch.mask_elem].sum()
             count = count + batch.mask_elem.sum()
-        return total / count.clamp(min=1)
+        return total / count.clamp(min=1), self.normalizers.target_mesh.inverse(pred_mesh)
 
     @torch.no_grad()
     def predict_delta(self, batch: GraphBatch) -> torch.Tensor:
