@@ -171,3 +171,11 @@ grid:
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]",
                  train.unroll=3, train.unroll_after=250]}
+  # no gradient clipping (train.grad_clip 1000 instead of 1.0) on r8n1e3: at the end of training every
+  # batch's gradient norm is above the clip (experiments/gradient_norms.py on r8n1e3u2's best
+  # checkpoint: results/accuracy/gradient_norms_s1_r8n1e3u2.json), and under Adam a clip on every step
+  # gives each batch the same weight whatever its loss: the batches where the plate moves most count
+  # no more than those where it rests
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3noclip,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", train.grad_clip=1000.0]}
