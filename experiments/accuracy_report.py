@@ -70,7 +70,8 @@ CHOICES = [("r8", "lr1e3nodisp", "pooling ratio 8 vs Table 1's 2, same recipe"),
            ("mgnn1e3", "mgnn3e4", "MGN baseline, input noise 0.001 vs 0.0003"),
            ("n1e3", "mgnn1e3", "SguNet vs MGN, Table 1's 2D configs on the same recipe"),
            ("r8u2e3", "r8n1e3", "input-noise std drawn per sample from [0, 0.002] vs 0.001 fixed, on the best recipe"),
-           ("r8u3e3", "r8n1e3", "input-noise std drawn per sample from [0, 0.003] vs 0.001 fixed, on the best recipe")]
+           ("r8u3e3", "r8n1e3", "input-noise std drawn per sample from [0, 0.003] vs 0.001 fixed, on the best recipe"),
+           ("r8n1e3noclip", "r8n1e3", "no gradient clipping vs a clip at 1.0, on the best recipe")]
 # comparisons that chose nothing (the validation p-value is then not "the choice")
 FINDINGS = {("n1e3", "mgnn1e3")}
 

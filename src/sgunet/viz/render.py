@@ -85,19 +85,26 @@ def validation_curves(runs: dict, out: str | Path, title: str = "validation roll
                       ylabel: str = "rollout RMSE") -> Path:
     """``runs``: {label: [(x, rmse), ...]}; one line per run, log-scale RMSE (also used for the
     error against rollout step and against wall-clock time)."""
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for label, points in runs.items():
-        if points:
-            s, r = zip(*points)
-            ax.plot(s, r, marker="o", ms=3, label=label)
+    # beyond 10 lines the default colours repeat and an inner legend covers the axes: 20 colours
+    # times 4 line styles, and the legend in columns beside the axes
+    many = sum(bool(points) for points in runs.values()) > 10
+    fig, ax = plt.subplots(figsize=(9.0 if many else 5.5, 4.5 if many else 3.8))
+    styles = ("-", "--", ":", "-.")
+    for i, (label, points) in enumerate(p for p in runs.items() if p[1]):
+        s, r = zip(*points)
+        look = {"color": plt.cm.tab20(i % 20), "linestyle": styles[(i // 20) % 4]} if many else {}
+        ax.plot(s, r, marker="o", ms=3, label=label, **look)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_yscale("log")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    if many:
+        ax.legend(fontsize=6, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    else:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return Path(out)
