@@ -439,20 +439,20 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     if world > 1:
         model = torch.nn.parallel.DistributedDataParallel(
             run.simulator, device_ids=[run_device.index] if run_device.type == "cuda" else None)
-    unroll, unroll_loss = int(tc.get("pushforward", 0)), int(tc.get("unroll", 1))
+    pushed, unrolled = int(tc.get("pushforward", 0)), int(tc.get("unroll", 1))
     runlog = _RunLog(out, steps, lines=not progress)
     bar = tqdm(total=steps, initial=run.start, desc=f"train {cfg.get('name', '')}", disable=not progress or rank != 0)
     step = run.start
     sampler = StepBatchSampler(len(train_set), tc["batch_size"], seed, run.start, steps, rank)
     run.clock.resume_at(run.start_wall_s)  # the budget counts training and validation, not the set-up
     # pushforward and unrolled losses need the model: their batches are built here
-    workers = 0 if unroll > 0 or unroll_loss > 1 else int(tc.get("loader_workers", 0))
+    workers = 0 if pushed > 0 or unrolled > 1 else int(tc.get("loader_workers", 0))
     for items, batch in ([] if run.clock.spent() else training_batches(train_set, sampler, workers, run_device)):
-        if unroll_loss > 1 and step >= int(tc.get("unroll_after", 0)):
-            runlog.losses.append(run.step(lambda: unrolled_loss(run.simulator, train_set, items, unroll_loss)))
+        if unrolled > 1 and step >= int(tc.get("unroll_after", 0)):
+            runlog.losses.append(run.step(lambda: unrolled_loss(run.simulator, train_set, items, unrolled)))
         else:
-            if batch is None and unroll > 0 and step >= int(tc.get("pushforward_after", 0)):
-                batch = pushforward_batch(run.simulator, train_set, items, unroll)
+            if batch is None and pushed > 0 and step >= int(tc.get("pushforward_after", 0)):
+                batch = pushforward_batch(run.simulator, train_set, items, pushed)
             elif batch is None:
                 batch = train_set[items]
             if run_device.type == "cuda" and batch.x_mesh.device.type == "cpu":
