@@ -1,6 +1,6 @@
 """How often does gradient clipping act? The global gradient norm of the training loss of a run's
-best checkpoint on random training batches (the run's batch size, noise and noise seeds as in
-training), beside the run's ``train.grad_clip``. Under Adam, a clip that acts on every batch
+best checkpoint on random training batches (the run's batch size and training noise, random
+noise seeds), beside the run's ``train.grad_clip``. Under Adam, a clip that acts on every batch
 scales every gradient to the same norm: each batch then weighs the same whatever its loss. Prints JSON.
 
 Usage: python experiments/gradient_norms.py RUN [--data data/accuracy2d] [--batches 12]"""
@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from sgunet.train.evaluate import load_run
-from sgunet.train.loop import dataset_for
+from sgunet.train.loop import training_set
 
 
 def main():
@@ -23,8 +23,8 @@ def main():
     args = p.parse_args()
     torch.set_num_threads(1)
     sim, cfg = load_run(Path(args.run), "best", device="cpu")
-    dc, tc = cfg["data"], cfg["train"]
-    ds = dataset_for(cfg, args.data, "train", noise_std=dc.get("noise_std", 0.0))
+    tc = cfg["train"]
+    ds = training_set(cfg, args.data)
     rng = np.random.default_rng(0)
     sim.train()
     norms, losses = [], []
@@ -33,8 +33,7 @@ def main():
         sim.zero_grad(set_to_none=True)
         loss = sim(ds[items])
         loss.backward()
-        grads = [q.grad for q in sim.parameters() if q.grad is not None]
-        norms.append(float(torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for g in grads]))))
+        norms.append(float(torch.nn.utils.get_total_norm([q.grad for q in sim.parameters() if q.grad is not None])))
         losses.append(float(loss.detach()))
     print(json.dumps({"run": args.run, "checkpoint": "best", "batches": args.batches, "batch_size": tc["batch_size"],
                       "grad_clip": tc.get("grad_clip"), "gradient_norms": norms, "losses": losses,

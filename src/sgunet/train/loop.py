@@ -43,6 +43,19 @@ def dataset_for(cfg: dict, data_dir: str | Path, split: str, **kwargs) -> Trajec
                              contact_radius_h=dc.get("contact_radius_h"), **kwargs)
 
 
+def training_set(cfg: dict, data_dir: str | Path, fraction: int = 1, seed: int = 0,
+                 items: list | None = None) -> TrajectoryDataset:
+    """The training trajectories (``items``, else the stored training split) with the config's
+    training noise (``data.noise_*``, time, smooth and history noise); ``1/fraction`` of them,
+    chosen by ``seed``."""
+    dc = cfg["data"]
+    return dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0),
+                       noise_draw=dc.get("noise_draw", "fixed"),
+                       time_noise=dc.get("time_noise", 0), smooth_noise_std=dc.get("smooth_noise_std", 0.0),
+                       smooth_noise_hops=dc.get("smooth_noise_hops", 16),
+                       history_noise_std=dc.get("history_noise_std", 0.0), fraction=fraction, seed=seed, items=items)
+
+
 def validate(simulator: LearnedSimulator, dataset: TrajectoryDataset, num_traj: int, num_steps: int | None = None,
              batch: int = 1) -> float:
     """Mean rollout RMSE (all steps) over the first ``num_traj`` trajectories of ``dataset``, rolled
@@ -158,6 +171,22 @@ def training_batches(dataset: TrajectoryDataset, sampler: StepBatchSampler, work
     yield from ((None, batch) for batch in loader)
 
 
+def _own_rollout_start(dataset: TrajectoryDataset, items: list, device: torch.device) -> tuple[list, list, GraphBuilder]:
+    """For a batch rolled by the model: the samples' (trajectory, step), their trajectories and the
+    builder of their batch graph on ``device``."""
+    located = [dataset.locate(index) for index, _ in items]
+    ks = [k for k, _ in located]
+    builder = GraphBuilder([dataset.topology(k) for k in ks],
+                           [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
+                           [dataset.radius(k) for k in ks], device)
+    return located, ks, builder
+
+
+def _stored_states(dataset: TrajectoryDataset, ks: list, steps: list, device: torch.device) -> torch.Tensor:
+    """Each sample's stored x at its own step, as one batch [N, d] float64 on ``device``."""
+    return stacked([dataset.trajectory(k)["world_pos"][s] for k, s in zip(ks, steps)], device)
+
+
 def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, items: list, unroll: int) -> GraphBatch:
     """A training batch whose inputs are the model's own predictions ("pushforward", Brandstetter
     et al. 2022): each sample (trajectory k, step t) starts from the noisy true state at
@@ -165,15 +194,11 @@ def pushforward_batch(simulator: LearnedSimulator, dataset: TrajectoryDataset, i
     the true x^{t+1} from there. The model so learns to correct the errors it makes itself,
     which i.i.d. input noise alone does not show it. Built on the simulator's device."""
     device = simulator.device
-    located = [dataset.locate(index) for index, _ in items]
-    ks = [k for k, _ in located]
+    located, ks, builder = _own_rollout_start(dataset, items, device)
     starts = [max(t - unroll, 0) for _, t in located]
-    builder = GraphBuilder([dataset.topology(k) for k in ks],
-                           [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
-                           [dataset.radius(k) for k in ks], device)
 
-    def world(steps):  # each sample's stored x at its own step
-        return stacked([dataset.trajectory(k)["world_pos"][s] for k, s in zip(ks, steps)], device)
+    def world(steps):
+        return _stored_states(dataset, ks, steps, device)
 
     x = stacked([dataset.noisy_state(k, t0, seed) for k, t0, (_, seed) in zip(ks, starts, items)], device)
     previous = stacked([dataset.previous_state(k, t0) for k, t0 in zip(ks, starts)], device) if dataset.history else None
@@ -200,19 +225,15 @@ def unrolled_loss(simulator: LearnedSimulator, dataset: TrajectoryDataset, items
     stop-gradient cuts that path). The mean of the steps' losses; the normalisers accumulate the
     first step only (true states). Built on the simulator's device."""
     device = simulator.device
-    located = [dataset.locate(index) for index, _ in items]
-    ks = [k for k, _ in located]
+    located, ks, builder = _own_rollout_start(dataset, items, device)
     starts = [min(t, dataset.steps[k] - unroll) for k, t in located]
     if min(starts) < 0:
         raise ValueError(f"train.unroll={unroll} needs trajectories of at least {unroll} steps; "
                          f"{dataset.store.root} has one of {min(dataset.steps[k] for k in ks)}")
-    builder = GraphBuilder([dataset.topology(k) for k in ks],
-                           [dataset.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks],
-                           [dataset.radius(k) for k in ks], device)
     x = stacked([dataset.noisy_state(k, t0, seed) for k, t0, (_, seed) in zip(ks, starts, items)], device)
     total = 0.0
     for j in range(unroll):
-        x_next = stacked([dataset.trajectory(k)["world_pos"][t0 + j + 1] for k, t0 in zip(ks, starts)], device)
+        x_next = _stored_states(dataset, ks, [t0 + j + 1 for t0 in starts], device)
         loss, delta = simulator.loss_and_delta(builder.batch(x, x_next), accumulate=j == 0)
         total = total + loss
         x = advanced(builder, x, x_next, delta)
@@ -413,24 +434,20 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
 
     splits = splits or {}
     cfg = _resolved(cfg, steps, seed, fraction, precision)
-    tc, dc = cfg["train"], cfg["data"]
+    tc = cfg["train"]
     steps, seed = tc["steps"], tc["seed"]
     out = Path(out_dir)
     run_device = _run_device(device or tc.get("device", "auto"))
     rank, world = _distributed(run_device)
-    if int(tc.get("unroll", 1)) > 1 and (tc.get("pushforward", 0) or world > 1 or cfg["model"].get("history")):
+    pushed, unrolled = int(tc.get("pushforward", 0)), int(tc.get("unroll", 1))
+    if unrolled > 1 and (pushed or world > 1 or cfg["model"].get("history")):
         raise ValueError("train.unroll runs without train.pushforward, DDP and model.history")
     ran_in = effective_precision(run_device, tc["precision"])
     log.info("%s: training on %s in %s (precision %s)", out, run_device, ran_in, tc["precision"])
     if rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     run = _Optimisation(cfg, prepare, run_device)
-    train_set = dataset_for(cfg, data_dir, "train", noise_std=dc.get("noise_std", 0.0),
-                            noise_draw=dc.get("noise_draw", "fixed"),
-                            time_noise=dc.get("time_noise", 0), smooth_noise_std=dc.get("smooth_noise_std", 0.0),
-                            smooth_noise_hops=dc.get("smooth_noise_hops", 16),
-                            history_noise_std=dc.get("history_noise_std", 0.0), fraction=fraction, seed=seed,
-                            items=splits.get("train"))
+    train_set = training_set(cfg, data_dir, fraction, seed, splits.get("train"))
     valid_set = dataset_for(cfg, data_dir, "valid", items=splits.get("valid"))
     if resume and (out / "last.pt").exists():
         run.restore(out / "last.pt")
@@ -439,7 +456,6 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     if world > 1:
         model = torch.nn.parallel.DistributedDataParallel(
             run.simulator, device_ids=[run_device.index] if run_device.type == "cuda" else None)
-    pushed, unrolled = int(tc.get("pushforward", 0)), int(tc.get("unroll", 1))
     runlog = _RunLog(out, steps, lines=not progress)
     bar = tqdm(total=steps, initial=run.start, desc=f"train {cfg.get('name', '')}", disable=not progress or rank != 0)
     step = run.start

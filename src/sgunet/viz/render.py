@@ -87,10 +87,11 @@ def validation_curves(runs: dict, out: str | Path, title: str = "validation roll
     error against rollout step and against wall-clock time)."""
     # beyond 10 lines the default colours repeat and an inner legend covers the axes: 20 colours
     # times 4 line styles, and the legend in columns beside the axes
-    many = sum(bool(points) for points in runs.values()) > 10
+    drawn = [(label, points) for label, points in runs.items() if points]
+    many = len(drawn) > 10
     fig, ax = plt.subplots(figsize=(9.0 if many else 5.5, 4.5 if many else 3.8))
     styles = ("-", "--", ":", "-.")
-    for i, (label, points) in enumerate(p for p in runs.items() if p[1]):
+    for i, (label, points) in enumerate(drawn):
         s, r = zip(*points)
         look = {"color": plt.cm.tab20(i % 20), "linestyle": styles[(i // 20) % 4]} if many else {}
         ax.plot(s, r, marker="o", ms=3, label=label, **look)
