@@ -35,6 +35,31 @@ def long_runs(out: Path) -> list[Path]:
     return sorted(out.glob("default_*.json")) + sorted(out.glob("pool8*.json"))
 
 
+def warm_unroll_lines(out: Path) -> list[str]:
+    """Lines on ``finetune_unroll.json`` (``experiments/finetune_unroll.py --summary``), if it exists:
+    per arm the best validation, test and error growth, then the Welch p-values."""
+    path = out / "finetune_unroll.json"
+    if not path.exists():
+        return []
+    rec = json.loads(path.read_text())
+    res = rec["results"]
+    lines = [f"Rollout training on a model that fits single steps (`experiments/finetune_unroll.py`, "
+             f"{len(rec['seeds'])} seeds): `{rec['config']}` trained {rec['base_steps']} steps at batch "
+             f"{rec['batch_size']} (base), then {rec['arm_steps']} more steps from its last checkpoint "
+             f"(`sgunet train --init`, {', '.join(rec['warm_start'])}) plainly (plain) or with "
+             f"{', '.join(rec['arms']['unroll2'])} (unroll2):"]
+    for arm, r in res.items():
+        m = {k: v["mean"] for k, v in r.items()}
+        lines.append(f"- {arm}: best validation {r['best_valid_rmse']['mean']:.4g} ± {r['best_valid_rmse']['std']:.2g}; "
+                     f"test {r['test_rmse']['mean']:.4g} ± {r['test_rmse']['std']:.2g} = {m['test_vs_rest']:.3f}× rest, "
+                     f"{m['test_vs_follow']:.3f}× rigid follow; @1 {m['test_rmse_1']:.3g}, @10 {m['test_rmse_10']:.3g}, "
+                     f"@50 {m['test_rmse_50']:.3g}, rmse_50 / rmse_1 {m['test_rmse_50_over_rmse_1']:.1f}; "
+                     f"{m['wall_s'] / 60:.0f} min of wall time per run")
+    for pair, p in rec.get("welch_p", {}).items():
+        lines.append(f"- Welch p, {pair}: {p['best_valid_rmse']:.3g} on validation, {p['test_rmse']:.3g} on test")
+    return lines
+
+
 def budget_text(rec: dict) -> str:
     """", time budget M min" for a run trained with ``--minutes`` (``train.minutes``), else ""."""
     minutes = rec["config"]["train"].get("minutes")
@@ -214,6 +239,9 @@ def main(spec_path="experiments/accuracy.yaml"):
             lines.append(f"| {path.stem.removeprefix('one_step_').removeprefix('train_')} | {fit.get('split', 'valid')} | "
                          f"{fit['relative_one_step_error']:.3f} | {'' if repeat is None else f'{repeat:.3f}'} | "
                          + " | ".join(f"{b['relative_error']:.2f}" for b in fit["by_distance_to_obstacle"]) + " |")
+    warm = warm_unroll_lines(out)
+    if warm:
+        lines += ["", *warm]
     lines += [""] + [f"![{p.stem}]({p.name})" for p in pics]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     print(out / "report.md")
@@ -267,6 +295,7 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
                      f"{len(runs3d)} seed{'s' if len(runs3d) > 1 else ''}): test {fmt([t['rmse_all']['mean'] for t in t3])} = "
                      f"{fmt([t['rmse_all']['mean'] / t['follow_rmse_all']['mean'] for t in t3], 3)}× rigid follow, "
                      f"{fmt([t['rmse_all']['mean'] / t['rest_rmse_all']['mean'] for t in t3], 3)}× rest")
+    lines += [f"- {line.removeprefix('- ')}" for line in warm_unroll_lines(out)]
     for path in sorted(out.glob("one_step_*.json")):
         fit = json.loads(path.read_text())
         repeat = fit.get("repeat_last_step_relative_error")

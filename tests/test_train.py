@@ -267,3 +267,27 @@ def test_unrolled_training_runs_and_refuses_pushforward(plate_data, tmp_path):
     with pytest.raises(ValueError, match="train.unroll runs without train.pushforward"):
         train(cfg(extra=["train.unroll=2", "train.pushforward=1"]), plate_data, tmp_path / "p", steps=2, progress=False)
     assert not (tmp_path / "p").exists()
+
+
+def test_warm_start_begins_from_the_checkpoint_and_refuses_another_model(plate_data, tmp_path):
+    from sgunet.train.finetune import make_warm_start
+
+    c = cfg()
+    train(c, plate_data, tmp_path / "a", steps=5, progress=False)
+    ckpt = load_checkpoint(tmp_path / "a" / "last.pt")
+    summary = train(c, plate_data, tmp_path / "b", steps=5, progress=False,
+                    prepare=make_warm_start(tmp_path / "a" / "last.pt", c["model"]))
+    assert summary["warm_start"] == {"checkpoint": str(tmp_path / "a" / "last.pt"), "step": 5}
+    # the normalisers came with the weights and kept accumulating: 5 more batches, not 5 from zero
+    after = load_checkpoint(tmp_path / "b" / "last.pt")["model"]
+    assert after["normalizers.mesh.num_accumulations"] == ckpt["model"]["normalizers.mesh.num_accumulations"] + 5
+    # a warm start's first prediction is the checkpoint's
+    warm = LearnedSimulator(c["model"])
+    make_warm_start(tmp_path / "a" / "last.pt", c["model"])(warm)
+    trained = LearnedSimulator(c["model"])
+    trained.load_state_dict(ckpt["model"])
+    batch = fixed_batch(plate_data, c)
+    with torch.no_grad():
+        assert torch.equal(warm(batch), trained(batch))
+    with pytest.raises(CheckpointError, match="model.latent differ"):
+        make_warm_start(tmp_path / "a" / "last.pt", cfg(extra=["model.latent=8"])["model"])

@@ -162,5 +162,5 @@ def test_shipped_abcd_mini_checkpoint_transfers_to_the_2d_plate():
     assert path.stat().st_size < 10e6
     sim = LearnedSimulator(load_config("sgunet_deformable_plate")["model"])
     _, report = make_prepare("abcd-mini", "uniform")(sim)
-    inits = [r["init"] for r in report["tensors"].values()]
+    inits = [r["init"] for r in report["transfer"]["tensors"].values()]
     assert inits.count("mean") > 0 and inits.count("random") > 0

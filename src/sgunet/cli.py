@@ -111,8 +111,14 @@ def _train_common(args, prepare=None):
 
 
 def cmd_train(args: argparse.Namespace) -> int | None:
-    """Train a model from scratch on a data set."""
-    _train_common(args)
+    """Train a model from scratch, or from a checkpoint's weights (``--init``), on a data set."""
+    prepare = None
+    if args.init:
+        from .config import load_config
+        from .train.finetune import make_warm_start
+
+        prepare = make_warm_start(args.init, load_config(args.config, args.override)["model"])
+    _train_common(args, prepare)
     return 0
 
 
@@ -130,7 +136,7 @@ def cmd_finetune(args: argparse.Namespace) -> int | None:
         from .train.simulator import LearnedSimulator
 
         _, report = prepare(LearnedSimulator(cfg["model"]))
-        print(format_report(report["tensors"]))
+        print(format_report(report["transfer"]["tensors"]))
         return
     summary = _train_common(args, prepare)
     (Path(args.out) / "transfer_report.txt").write_text(format_report(summary["transfer"]["tensors"]) + "\n")
@@ -267,6 +273,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="time budget: stop at --steps or after this much wall time, whichever comes first; "
                             "the LR schedule ends with the budget (train.minutes)")
         s.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint")
+        if name == "train":
+            s.add_argument("--init", metavar="CKPT",
+                           help="warm start: begin from this checkpoint's weights and normalisers (same model "
+                                "config), with this run's optimiser, LR schedule and steps")
         if name == "finetune":
             s.add_argument("--pretrained", required=True, help="checkpoint path or shipped name (abcd-mini)")
             s.add_argument("--mapping", choices=["uniform", "first-n"],

@@ -7,7 +7,7 @@ from pathlib import Path
 from ..config import resolve_named
 from ..transfer.mapping import transfer_weights
 from ..transfer.regularization import L2SP
-from .checkpoint import load_checkpoint
+from .checkpoint import CheckpointError, check_compatible, load_checkpoint
 
 PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
 
@@ -31,6 +31,26 @@ def make_prepare(pretrained: str, mapping: str, l2sp: float = 0.0, keep_io: bool
         report = transfer_weights(model_state(ckpt), ckpt["config"]["model"], simulator.model, mapping, keep_io)
         transferred = [n for n, r in report.items() if r["init"] != "random"]
         regularizer = L2SP(simulator.model, transferred, l2sp) if l2sp > 0 else None
-        return regularizer, {"pretrained": str(path), "mapping": mapping, "l2sp": l2sp, "tensors": report}
+        return regularizer, {"transfer": {"pretrained": str(path), "mapping": mapping, "l2sp": l2sp, "tensors": report}}
+
+    return prepare
+
+
+def make_warm_start(path: str | Path, model_cfg: dict) -> Callable:
+    """``prepare`` hook that starts a run from the weights and normalisers of a checkpoint of the
+    same model (a new recipe continuing a trained model: new optimiser, LR schedule and step
+    count; the normalisers keep accumulating from the checkpoint's statistics). Unlike fine-tuning
+    nothing is re-initialised, so the first step already predicts as the checkpoint did."""
+    ckpt = load_checkpoint(path)
+    if ckpt["config"]["model"] != model_cfg:
+        differ = sorted(k for k in set(model_cfg) | set(ckpt["config"]["model"])
+                        if model_cfg.get(k) != ckpt["config"]["model"].get(k))
+        raise CheckpointError(f"{path}: a warm start needs the checkpoint's model config; model.{', model.'.join(differ)} "
+                              f"differ (transfer to another model with sgunet finetune)")
+
+    def prepare(simulator):
+        check_compatible(simulator, ckpt["model"], str(path))
+        simulator.load_state_dict(ckpt["model"])
+        return None, {"warm_start": {"checkpoint": str(path), "step": int(ckpt["step"])}}
 
     return prepare

@@ -424,7 +424,8 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     """Train ``cfg`` on ``data_dir``; writes ``last.pt``, ``best.pt``, ``log.csv`` and ``summary.json``.
 
     ``prepare(simulator) -> (regularizer | None, report | None)`` initialises the model before
-    training (fine-tuning: transfer mapping and the L2-SP penalty). ``splits`` = {"train": items,
+    training (fine-tuning: transfer mapping and the L2-SP penalty; a warm start: a checkpoint's
+    weights); ``report`` ({key: record}) goes into the summary. ``splits`` = {"train": items,
     "valid": items} replaces the stored splits (see ``data.splits.reshuffled_splits``).
     ``device`` (auto|cpu|cuda[:k]) and ``precision`` (fp32|bf16|auto) override ``train.device`` /
     ``train.precision`` of the config; the summary records the precision that ran (``auto``
@@ -507,7 +508,7 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
     if world > 1:
         summary["ddp_replicas_identical"] = _replicas_identical(run.simulator)
     if run.report is not None:
-        summary["transfer"] = run.report
+        summary.update(run.report)
     if rank == 0:
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
