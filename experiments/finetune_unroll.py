@@ -25,7 +25,7 @@ from scipy import stats
 
 CONFIG, DATA, RUNS = "sgunet_deformable_plate_pool8", "data/accuracy2d", Path("runs/finetune_unroll")
 OUT = Path("results/accuracy/finetune_unroll.json")
-BASE_STEPS, ARM_STEPS = 3000, 1000
+BASE_STEPS, ARM_STEPS = 3000, 500
 BASE_VALIDATION = ["train.valid_every=500", "train.valid_trajectories=20", "train.checkpoint_every=500"]
 ARM_VALIDATION = ["train.valid_every=250", "train.valid_trajectories=20", "train.checkpoint_every=250"]
 # the continuation's schedule: a tenth of the base's peak LR, cosine down to its final LR, no warm-up
