@@ -295,7 +295,8 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
                      f"{len(runs3d)} seed{'s' if len(runs3d) > 1 else ''}): test {fmt([t['rmse_all']['mean'] for t in t3])} = "
                      f"{fmt([t['rmse_all']['mean'] / t['follow_rmse_all']['mean'] for t in t3], 3)}× rigid follow, "
                      f"{fmt([t['rmse_all']['mean'] / t['rest_rmse_all']['mean'] for t in t3], 3)}× rest")
-    lines += [f"- {line.removeprefix('- ')}" for line in warm_unroll_lines(out)]
+    warm = warm_unroll_lines(out)
+    lines += [f"- {warm[0]}", *(f"  {line}" for line in warm[1:])] if warm else []
     for path in sorted(out.glob("one_step_*.json")):
         fit = json.loads(path.read_text())
         repeat = fit.get("repeat_last_step_relative_error")
