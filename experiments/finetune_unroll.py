@@ -91,7 +91,8 @@ def summary() -> dict:
                "test_rmse_50_over_rmse_1": lambda r: r["test"]["rmse_50_over_rmse_1"],
                "wall_s": lambda r: r["wall_s"]}
     out = {"description": __doc__.split("\n\n")[1].replace("\n", " "), "config": CONFIG, "data": DATA,
-           "seeds": seeds, "base_steps": BASE_STEPS, "arm_steps": ARM_STEPS, "batch_size": 8, "warm_start": WARM,
+           "seeds": seeds, "base_steps": BASE_STEPS, "arm_steps": ARM_STEPS, "warm_start": WARM,
+           "batch_size": json.loads((RUNS / f"base_s{seeds[0]}" / "summary.json").read_text())["config"]["train"]["batch_size"],
            "arms": {arm: extra for arm, extra in ARMS.items()},
            "results": {arm: {m: stat(arm, f) for m, f in metrics.items()} for arm in rows}, "runs": rows}
     if len(seeds) > 1:

@@ -97,11 +97,16 @@ def cmd_convert(args: argparse.Namespace) -> int | None:
 
 
 # ------------------------------------------------------------------ training
-def _train_common(args, prepare=None):
+def _train_config(args) -> dict:
+    """The run's config: CONFIG with the command line's overrides (and ``--minutes``)."""
     from .config import load_config
+
+    return load_config(args.config, args.override + ([f"train.minutes={args.minutes}"] if args.minutes else []))
+
+
+def _train_common(args, cfg: dict, prepare=None):
     from .train.loop import train
 
-    cfg = load_config(args.config, args.override + ([f"train.minutes={args.minutes}"] if args.minutes else []))
     out = Path(args.out)
     _setup_logging(out)
     summary = train(cfg, args.data, out, steps=args.steps, seed=args.seed, fraction=args.fraction,
@@ -112,23 +117,21 @@ def _train_common(args, prepare=None):
 
 def cmd_train(args: argparse.Namespace) -> int | None:
     """Train a model from scratch, or from a checkpoint's weights (``--init``), on a data set."""
-    prepare = None
+    cfg, prepare = _train_config(args), None
     if args.init:
-        from .config import load_config
         from .train.finetune import make_warm_start
 
-        prepare = make_warm_start(args.init, load_config(args.config, args.override)["model"])
-    _train_common(args, prepare)
+        prepare = make_warm_start(args.init, cfg["model"])
+    _train_common(args, cfg, prepare)
     return 0
 
 
 def cmd_finetune(args: argparse.Namespace) -> int | None:
     """Train a model initialised from a pre-trained checkpoint (transfer mapping, optional L2-SP)."""
-    from .config import load_config
     from .train.finetune import make_prepare
     from .transfer.mapping import format_report
 
-    cfg = load_config(args.config, args.override)
+    cfg = _train_config(args)
     mapping = args.mapping or cfg.get("transfer", {}).get("mapping", "uniform")
     l2sp = args.l2sp if args.l2sp is not None else cfg.get("transfer", {}).get("l2sp", 0.0)
     prepare = make_prepare(args.pretrained, mapping, l2sp, args.keep_io or cfg.get("transfer", {}).get("keep_io", False))
@@ -138,7 +141,7 @@ def cmd_finetune(args: argparse.Namespace) -> int | None:
         _, report = prepare(LearnedSimulator(cfg["model"]))
         print(format_report(report["transfer"]["tensors"]))
         return
-    summary = _train_common(args, prepare)
+    summary = _train_common(args, cfg, prepare)
     (Path(args.out) / "transfer_report.txt").write_text(format_report(summary["transfer"]["tensors"]) + "\n")
 
 
