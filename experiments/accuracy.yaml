@@ -179,3 +179,11 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3noclip,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", train.grad_clip=1000.0]}
+  # the displacement from rest x^{t+1} - x^0 as the target instead of the step x^{t+1} - x^t
+  # (model.target=displacement) on r8n1e3: the plate is hyperelastic and frictionless and its stored
+  # path continuous, so each state is a function of the obstacle's position; a model that predicts
+  # the state itself, not its change, need not carry an error from one step into the next (every
+  # recipe above drifts steadily: error-increment cosine 0.91, no self-correction)
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3abs,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", model.target=displacement]}

@@ -283,6 +283,35 @@ def test_edge_strain_inputs_are_the_change_of_each_edge(plate_data):
     assert np.abs(expected).max() > 1e-3  # the plate is deformed at this step
 
 
+def test_displacement_target_scores_the_state_and_steps_to_it(plate_data):
+    """``model.target: displacement``: the loss is the MSE of the normalised x^{t+1} - x^0 (noise on
+    x^t leaves it unchanged), and the predicted Delta x steps a noisy x^t to x^0 + that prediction."""
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12, noise_std=0.003)
+    k, t = 1, 6
+    traj = ds.trajectory(k)
+    x0, x_next = traj["mesh_pos"].astype(np.float64), traj["world_pos"][t + 1].astype(np.float64)
+    batch = ds.batch_at([(k, t)], [ds.noisy_state(k, t, 3)])
+    sim = LearnedSimulator(small_cfg(target="displacement"))
+    loss, delta = sim.loss_and_delta(batch, accumulate=True)
+    mask = batch.mask_mesh.numpy()
+    norm = sim.normalizers.target_mesh
+    np.testing.assert_allclose(norm.mean().numpy(), (x_next - x0)[mask].mean(0), rtol=1e-4, atol=1e-7)
+    with torch.no_grad():
+        pred_mesh, pred_elem = sim._model(batch, sim._inputs(batch))
+    u_mesh = torch.from_numpy((x_next - x0).astype(np.float32))
+    cells = ds.topology(k).cells
+    u_elem = torch.from_numpy((x_next[cells].mean(1) - x0[cells].mean(1)).astype(np.float32))
+    err = torch.cat([((pred_mesh - norm(u_mesh)) ** 2)[batch.mask_mesh],
+                     ((pred_elem - sim.normalizers.target_elem(u_elem)) ** 2)[batch.mask_elem]])
+    assert loss.item() == pytest.approx(err.sum(1).mean().item(), rel=1e-4)  # summed over components
+    x_t = ds.noisy_state(k, t, 3)
+    stepped = x_t[mask] + delta.detach().numpy()[mask]
+    np.testing.assert_allclose(stepped, x0[mask] + norm.inverse(pred_mesh).numpy()[mask], atol=1e-6)
+    np.testing.assert_allclose(sim.predict_delta(batch).numpy(), delta.detach().numpy(), atol=1e-7)
+    with pytest.raises(ValueError, match="model.target"):
+        LearnedSimulator(small_cfg(target="velocity"))
+
+
 def test_history_features_are_the_last_step_motion(plate_data):
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True)
     world, cells = ds.trajectory(0)["world_pos"].astype(np.float64), ds.topology(0).cells

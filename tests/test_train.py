@@ -269,7 +269,7 @@ def test_unrolled_training_runs_and_refuses_pushforward(plate_data, tmp_path):
     assert not (tmp_path / "p").exists()
 
 
-def test_warm_start_begins_from_the_checkpoint_and_refuses_another_model(plate_data, tmp_path):
+def test_warm_start_and_resume_begin_from_the_checkpoint_and_refuse_another_model(plate_data, tmp_path):
     from sgunet.train.finetune import make_warm_start
 
     c = cfg()
@@ -289,5 +289,8 @@ def test_warm_start_begins_from_the_checkpoint_and_refuses_another_model(plate_d
     batch = fixed_batch(plate_data, c)
     with torch.no_grad():
         assert torch.equal(warm(batch), trained(batch))
-    with pytest.raises(CheckpointError, match="model.latent differ"):
-        make_warm_start(tmp_path / "a" / "last.pt", cfg(extra=["model.latent=8"])["model"])
+    other = cfg(extra=["model.latent=8"])
+    with pytest.raises(CheckpointError, match="model.latent 16 in the checkpoint, 8 here\\); a warm start"):
+        make_warm_start(tmp_path / "a" / "last.pt", other["model"])
+    with pytest.raises(CheckpointError, match="model.latent 16 in the checkpoint, 8 here\\); resume it"):
+        train(other, plate_data, tmp_path / "a", steps=10, resume=True, progress=False)

@@ -39,6 +39,16 @@ def load_checkpoint(path: str | Path) -> dict:
     return state
 
 
+def check_same_model(checkpoint: dict, model_cfg: dict, source: str, purpose: str) -> None:
+    """Raise naming the ``model.*`` keys in which ``checkpoint``'s config differs from ``model_cfg``
+    (a resume or a warm start needs the very model; ``purpose`` ends the message)."""
+    own = checkpoint["config"]["model"]
+    differ = sorted(k for k in set(model_cfg) | set(own) if model_cfg.get(k) != own.get(k))
+    if differ:
+        detail = ", ".join(f"model.{k} {own.get(k)!r} in the checkpoint, {model_cfg.get(k)!r} here" for k in differ)
+        raise CheckpointError(f"{source}: trained with another model config ({detail}); {purpose}")
+
+
 def check_compatible(module: torch.nn.Module, state_dict: dict, source: str) -> None:
     """Raise naming every missing, unexpected or differently shaped tensor."""
     own = module.state_dict()

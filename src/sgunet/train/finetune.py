@@ -7,7 +7,7 @@ from pathlib import Path
 from ..config import resolve_named
 from ..transfer.mapping import transfer_weights
 from ..transfer.regularization import L2SP
-from .checkpoint import CheckpointError, check_compatible, load_checkpoint
+from .checkpoint import check_compatible, check_same_model, load_checkpoint
 
 PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
 
@@ -42,11 +42,7 @@ def make_warm_start(path: str | Path, model_cfg: dict) -> Callable:
     count; the normalisers keep accumulating from the checkpoint's statistics). Unlike fine-tuning
     nothing is re-initialised, so the first step already predicts as the checkpoint did."""
     ckpt = load_checkpoint(path)
-    if ckpt["config"]["model"] != model_cfg:
-        differ = sorted(k for k in set(model_cfg) | set(ckpt["config"]["model"])
-                        if model_cfg.get(k) != ckpt["config"]["model"].get(k))
-        raise CheckpointError(f"{path}: a warm start needs the checkpoint's model config; model.{', model.'.join(differ)} "
-                              f"differ (transfer to another model with sgunet finetune)")
+    check_same_model(ckpt, model_cfg, str(path), "a warm start needs the same model (transfer to another one with sgunet finetune)")
 
     def prepare(simulator):
         check_compatible(simulator, ckpt["model"], str(path))

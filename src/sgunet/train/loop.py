@@ -20,7 +20,7 @@ from .dataset import StepBatchSampler, TrajectoryDataset
 from ..graph.batch import GraphBatch
 from ..graph.builder import GraphBuilder, stacked
 from .device import effective_precision, resolve_device
-from .checkpoint import check_compatible, load_checkpoint, save_checkpoint
+from .checkpoint import check_compatible, check_same_model, load_checkpoint, save_checkpoint
 from .rollout import advanced, learned_step, rollout_many, score_rollout
 from .simulator import LearnedSimulator
 
@@ -357,9 +357,7 @@ class _Optimisation:
     def restore(self, path: Path) -> None:
         """Continue from ``path`` exactly where it stopped (same model config required)."""
         state = load_checkpoint(path)
-        if state["config"]["model"] != self.cfg["model"]:
-            raise ValueError(f"{path}: was trained with model config {state['config']['model']}, "
-                             f"not {self.cfg['model']}")
+        check_same_model(state, self.cfg["model"], str(path), "resume it with the config it was trained with")
         check_compatible(self.simulator, state["model"], str(path))
         if (self.average is None) != ("average" not in state):
             raise ValueError(f"{path}: was trained {'without' if self.average is not None else 'with'} "

@@ -24,7 +24,11 @@ class LearnedSimulator(nn.Module):
     ``model_cfg["history"] = True``: the inputs also hold the last step's motion x^t - x^{t-1}
     (``history`` tells the data and rollout code to build them). ``model_cfg["edge_strain"] = True``:
     the edge inputs also hold x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0|, derived here from the edge
-    features (beyond the paper)."""
+    features (beyond the paper). ``model_cfg["target"] = "displacement"``: the model predicts each
+    node's displacement from rest x^{t+1} - x^0 instead of the step Delta x = x^{t+1} - x^t (the
+    paper's); Delta x is then that minus x^t - x^0 (beyond the paper: a frictionless quasi-static
+    state is a function of the load, so an error made at one step need not carry over to the next).
+    ``loss_and_delta`` and ``predict_delta`` give Delta x either way."""
 
     def __init__(self, model_cfg: dict, loss_on_elements: bool = True, precision: str = "fp32"):
         super().__init__()
@@ -35,6 +39,10 @@ class LearnedSimulator(nn.Module):
                                                           edge_strain=self.strain_inputs))
         self.loss_on_elements = loss_on_elements
         self.precision = check_precision(precision)
+        self.target = model_cfg.get("target", "delta")
+        if self.target not in ("delta", "displacement"):
+            raise ValueError(f"model.target must be 'delta' or 'displacement', got {self.target!r}")
+        self.displacement = displacement_columns(self.dim)
         self.hidden_columns = [] if model_cfg.get("node_displacement", True) else \
             list(displacement_columns(model_cfg["dim"]).items())
         # kept out of the module tree (and so out of state_dict): the compiled view shares the weights
@@ -76,29 +84,39 @@ class LearnedSimulator(nn.Module):
             pred_mesh, pred_elem = self.model(batch, inputs)
         return pred_mesh.float(), pred_elem.float()
 
+    def _offsets(self, batch: GraphBatch) -> tuple[torch.Tensor, torch.Tensor] | tuple[float, float]:
+        """What the model's targets add to Delta x of mesh and element nodes: x^t - x^0 [N, d],
+        [C, d] for ``target: displacement`` (read from the raw features), 0 for ``delta``."""
+        if self.target == "delta":
+            return 0.0, 0.0
+        return batch.x_mesh[:, self.displacement["x_mesh"]], batch.x_elem[:, self.displacement["x_elem"]]
+
     def forward(self, batch: GraphBatch, accumulate: bool = False) -> torch.Tensor:
-        """Training loss: MSE of normalised Delta x over non-kinematic V^M (and V^E)."""
+        """Training loss: MSE of the normalised targets (Delta x, or the displacement from rest with
+        ``target: displacement``) over non-kinematic V^M (and V^E)."""
         return self.loss_and_delta(batch, accumulate)[0]
 
     def loss_and_delta(self, batch: GraphBatch, accumulate: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
         """The training loss (``forward``) and the predicted Delta x of mesh nodes in data units
         [N, d], with gradient: an unrolled training step goes on from that prediction."""
         inputs = self._inputs(batch, accumulate)
+        offset_mesh, offset_elem = self._offsets(batch)
+        target_mesh, target_elem = batch.target_mesh + offset_mesh, batch.target_elem + offset_elem
         if accumulate:
-            self.normalizers.target_mesh.accumulate(batch.target_mesh[batch.mask_mesh])
-            self.normalizers.target_elem.accumulate(batch.target_elem[batch.mask_elem])
+            self.normalizers.target_mesh.accumulate(target_mesh[batch.mask_mesh])
+            self.normalizers.target_elem.accumulate(target_elem[batch.mask_elem])
         pred_mesh, pred_elem = self._model(batch, inputs)
-        err_mesh = (pred_mesh - self.normalizers.target_mesh(batch.target_mesh)) ** 2
+        err_mesh = (pred_mesh - self.normalizers.target_mesh(target_mesh)) ** 2
         total = err_mesh[batch.mask_mesh].sum()
         count = batch.mask_mesh.sum()
         if self.loss_on_elements:
-            err_elem = (pred_elem - self.normalizers.target_elem(batch.target_elem)) ** 2
+            err_elem = (pred_elem - self.normalizers.target_elem(target_elem)) ** 2
             total = total + err_elem[batch.mask_elem].sum()
             count = count + batch.mask_elem.sum()
-        return total / count.clamp(min=1), self.normalizers.target_mesh.inverse(pred_mesh)
+        return total / count.clamp(min=1), self.normalizers.target_mesh.inverse(pred_mesh) - offset_mesh
 
     @torch.no_grad()
     def predict_delta(self, batch: GraphBatch) -> torch.Tensor:
         """Delta x of mesh nodes in data units [N, d] (on the simulator's device)."""
         pred_mesh, _ = self._model(batch, self._inputs(batch))
-        return self.normalizers.target_mesh.inverse(pred_mesh)
+        return self.normalizers.target_mesh.inverse(pred_mesh) - self._offsets(batch)[0]
