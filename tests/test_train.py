@@ -41,6 +41,8 @@ def test_training_lowers_the_loss(plate_data, tmp_path, name):
     with torch.no_grad():
         assert float(sim(batch)) < 0.9 * float(fresh(batch))
     assert (tmp_path / "run" / "best.pt").exists() and summary["history"]
+    # each validation records the error growth too: the RMSE over the first 1, 10 and 50 steps
+    assert {"valid_rmse", "valid_rmse_1", "valid_rmse_10", "valid_rmse_50"} <= set(summary["history"][-1])
     log = (tmp_path / "run" / "log.csv").read_text().splitlines()
     assert log[0].startswith("step,loss")
 
@@ -257,7 +259,20 @@ def test_batched_validation_equals_one_at_a_time(plate_data):
     sim = LearnedSimulator(c["model"])
     sim(fixed_batch(plate_data, c), accumulate=True)
     assert len(ds.items) == 2
-    assert validate(sim, ds, 2, batch=2) == pytest.approx(validate(sim, ds, 2), rel=1e-5)
+    together, alone = validate(sim, ds, 2, batch=2), validate(sim, ds, 2)
+    assert together.keys() == alone.keys() == {"rmse_all", "rmse_1", "rmse_10", "rmse_50"}
+    for key in alone:
+        assert together[key] == pytest.approx(alone[key], rel=1e-5)
+    # rmse_1 by hand: one learned step of each trajectory against its stored frame 1
+    first = []
+    for k in range(2):
+        traj, topo = ds.trajectory(k), ds.topology(k)
+        pred, _ = rollout(sim, traj, topo, ds.radius(k), num_steps=1)
+        scored = scored_nodes(topo)
+        first.append(np.sqrt(((pred[1, scored] - traj["world_pos"][1, scored]) ** 2).mean()))
+    assert alone["rmse_1"] == pytest.approx(np.mean(first), rel=1e-6)
+    assert len(ds.trajectory(0)["world_pos"]) - 1 < 50  # so the 50-step horizon is the whole rollout
+    assert alone["rmse_50"] == pytest.approx(alone["rmse_all"], rel=1e-6)
 
 
 def test_unrolled_training_runs_and_refuses_pushforward(plate_data, tmp_path):

@@ -22,6 +22,7 @@ from ..graph.builder import GraphBuilder, stacked
 from .device import effective_precision, resolve_device
 from .checkpoint import check_compatible, check_same_model, load_checkpoint, save_checkpoint
 from .rollout import advanced, learned_step, rollout_many, score_rollout
+from .metrics import HORIZONS
 from .simulator import LearnedSimulator
 
 log = logging.getLogger(__name__)
@@ -57,18 +58,19 @@ def training_set(cfg: dict, data_dir: str | Path, fraction: int = 1, seed: int =
 
 
 def validate(simulator: LearnedSimulator, dataset: TrajectoryDataset, num_traj: int, num_steps: int | None = None,
-             batch: int = 1) -> float:
-    """Mean rollout RMSE (all steps) over the first ``num_traj`` trajectories of ``dataset``, rolled
-    out ``batch`` at a time (one batched forward per step: far fewer, larger calls on a GPU; the
-    same RMSE to rounding)."""
+             batch: int = 1) -> dict[str, float]:
+    """Mean rollout scores over the first ``num_traj`` trajectories of ``dataset``, rolled out
+    ``batch`` at a time (one batched forward per step: far fewer, larger calls on a GPU; the same
+    RMSE to rounding): ``rmse_all`` (all steps: what picks the best checkpoint) and ``rmse_<h>``
+    over the first h steps for h in ``metrics.HORIZONS`` (how the error grows along a rollout)."""
     scores, count = [], min(num_traj, len(dataset.items))
     for start in range(0, count, max(batch, 1)):
         ks = list(range(start, min(start + max(batch, 1), count)))
         preds, wall = rollout_many(simulator, [dataset.trajectory(k) for k in ks], [dataset.topology(k) for k in ks],
                                    [dataset.radius(k) for k in ks], num_steps)
-        scores += [score_rollout(dataset.trajectory(k), dataset.topology(k), pred, wall)["rmse_all"]
-                   for k, pred in zip(ks, preds)]
-    return float(np.mean(scores))
+        scores += [score_rollout(dataset.trajectory(k), dataset.topology(k), pred, wall) for k, pred in zip(ks, preds)]
+    keys = ["rmse_all"] + [f"rmse_{h}" for h in HORIZONS]
+    return {key: float(np.mean([s[key] for s in scores])) for key in keys}
 
 
 def _distributed(device: torch.device):
@@ -482,9 +484,11 @@ def train(cfg: dict, data_dir: str | Path, out_dir: str | Path, steps: int | Non
             closing = run.clock.elapsed()
             if step % tc.get("valid_every", 1000) == 0 or last:
                 with run.inference() as simulator:
-                    rmse = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"),
-                                    tc.get("valid_batch", 1))
-                run.history.append({"step": step, "valid_rmse": rmse, "wall_s": run.clock.elapsed()})
+                    scores = validate(simulator, valid_set, tc.get("valid_trajectories", 10), tc.get("valid_steps"),
+                                      tc.get("valid_batch", 1))
+                rmse = scores["rmse_all"]
+                run.history.append({"step": step, "valid_rmse": rmse, "wall_s": run.clock.elapsed(),
+                                    **{f"valid_rmse_{h}": scores[f"rmse_{h}"] for h in HORIZONS}})
                 runlog.validation(step, rmse)
                 if rmse < run.best:
                     run.best = rmse
