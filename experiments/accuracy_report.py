@@ -146,6 +146,32 @@ def baselines(spec, split, seed):
     return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
 
 
+def growth_during_training(runs: list[dict], rest: dict, out: Path) -> tuple[list[str], list[Path]]:
+    """Report lines and pictures of how the validation error over the first 1 / 10 / 50 steps moves
+    while a model trains, for the runs whose validations recorded it (``valid_rmse_<h>``)."""
+    tracked = [r for r in runs if r["history"] and "valid_rmse_1" in r["history"][0]]
+    if not tracked:
+        return [], []
+    lines = ["", "Error growth during training (validation, all 20 plates, at each validation of the runs that "
+                 "recorded it): RMSE over the first 1 / 10 / 50 steps, rmse_50 / rmse_1, and @10 / @50 over the "
+                 "rest predictor's on the same plates.", "",
+             "| run | step | RMSE@1 | @10 | @50 | @50 / @1 | @10 / rest | @50 / rest |", "|---|---|---|---|---|---|---|---|"]
+    curves, ratios = {}, {}
+    for r in tracked:
+        name = f"{r['tag']} s{r['seed']}"
+        for e in r["history"]:
+            lines.append(f"| {name} | {e['step']} | {e['valid_rmse_1']:.3g} | {e['valid_rmse_10']:.3g} | "
+                         f"{e['valid_rmse_50']:.3g} | {e['valid_rmse_50'] / e['valid_rmse_1']:.1f} | "
+                         f"{e['valid_rmse_10'] / rest['rest_rmse_10']:.3f} | {e['valid_rmse_50'] / rest['rest_rmse_50']:.3f} |")
+        for h in (1, 10, 50):
+            curves[f"{name} @{h}"] = [(e["step"], e[f"valid_rmse_{h}"]) for e in r["history"]]
+        ratios[name] = [(e["step"], e["valid_rmse_50"] / e["valid_rmse_1"]) for e in r["history"]]
+    pics = [validation_curves(curves, out / "growth_vs_step.png", "validation RMSE over the first 1 / 10 / 50 steps"),
+            validation_curves(ratios, out / "growth_ratio_vs_step.png", "validation rmse_50 / rmse_1 vs training step",
+                              ylabel="rmse_50 / rmse_1")]
+    return lines, pics
+
+
 def main(spec_path="experiments/accuracy.yaml"):
     spec = load_spec(spec_path)
     out = Path(spec["out"])
@@ -242,7 +268,9 @@ def main(spec_path="experiments/accuracy.yaml"):
     warm = warm_unroll_lines(out)
     if warm:
         lines += ["", *warm]
-    lines += [""] + [f"![{p.stem}]({p.name})" for p in pics]
+    growth, growth_pics = growth_during_training(runs, base["valid"], out)
+    lines += growth
+    lines += [""] + [f"![{p.stem}]({p.name})" for p in pics + growth_pics]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     print(out / "report.md")
 
