@@ -5,7 +5,7 @@ band of time; beside it the same error of repeating the true last step (x^t - x^
 a predictor that learns nothing. A rollout cannot be better than its steps: error that is a large
 fraction of every step adds up over the trajectory. Prints JSON.
 
-Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d] [--split valid|train]"""
+Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d] [--split valid|train] [--checkpoint best|last]"""
 import json
 
 import numpy as np

@@ -10,7 +10,7 @@ over normal nodes of the true step x^{t+1} - x^t, of the rollout's own step, of 
 from the true state x^t (one step, teacher-forced) and of that step's error: whether a step is
 too short, too long or misdirected, before any error has accumulated. Prints JSON.
 
-Usage: python experiments/rollout_diagnostic.py RUN [--data data/accuracy2d]"""
+Usage: python experiments/rollout_diagnostic.py RUN [--data data/accuracy2d] [--checkpoint best|last]"""
 import argparse
 import json
 from pathlib import Path
@@ -26,15 +26,16 @@ from sgunet.train.rollout import learned_step, rollout
 
 
 def validation_run():
-    """(args, simulator of RUN's best checkpoint on the CPU, its ``--split`` data set, validation by
-    default) from the command line."""
+    """(args, simulator of RUN's ``--checkpoint`` (best by default) on the CPU, its ``--split`` data
+    set, validation by default) from the command line."""
     p = argparse.ArgumentParser()
     p.add_argument("run")
     p.add_argument("--data", default="data/accuracy2d")
     p.add_argument("--split", default="valid", help="the plates to use (train: is it under- or overfitting?)")
+    p.add_argument("--checkpoint", default="best", choices=["best", "last"])
     args = p.parse_args()
     torch.set_num_threads(1)
-    sim, cfg = load_run(Path(args.run), "best", device="cpu")
+    sim, cfg = load_run(Path(args.run), args.checkpoint, device="cpu")
     return args, sim, dataset_for(cfg, args.data, args.split)
 
 
