@@ -187,9 +187,9 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3abs,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", model.target=displacement]}
-  # r8n1e3 once more (seed 1) now that each validation also records the RMSE over the first 1, 10
+  # r8n1e3 once more (3 seeds) now that each validation also records the RMSE over the first 1, 10
   # and 50 steps: how rmse_50 / rmse_1 moves while the model trains (the one target of issue 13
   # that no recipe meets)
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: r8n1e3h,
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3h,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]"]}

@@ -96,7 +96,8 @@ CHOICES = [("r8", "lr1e3nodisp", "pooling ratio 8 vs Table 1's 2, same recipe"),
            ("n1e3", "mgnn1e3", "SguNet vs MGN, Table 1's 2D configs on the same recipe"),
            ("r8u2e3", "r8n1e3", "input-noise std drawn per sample from [0, 0.002] vs 0.001 fixed, on the best recipe"),
            ("r8u3e3", "r8n1e3", "input-noise std drawn per sample from [0, 0.003] vs 0.001 fixed, on the best recipe"),
-           ("r8n1e3noclip", "r8n1e3", "no gradient clipping vs a clip at 1.0, on the best recipe")]
+           ("r8n1e3noclip", "r8n1e3", "no gradient clipping vs a clip at 1.0, on the best recipe"),
+           ("r8n1e3abs", "r8n1e3", "the displacement from rest x^{t+1} − x^0 as the target vs the step, on the best recipe")]
 # comparisons that chose nothing (the validation p-value is then not "the choice")
 FINDINGS = {("n1e3", "mgnn1e3")}
 
@@ -170,6 +171,38 @@ def growth_during_training(runs: list[dict], rest: dict, out: Path) -> tuple[lis
             validation_curves(ratios, out / "growth_ratio_vs_step.png", "validation rmse_50 / rmse_1 vs training step",
                               ylabel="rmse_50 / rmse_1")]
     return lines, pics
+
+
+# runs of the best recipe (r8n1e3: sgunet_deformable_plate_pool8's) that differ only in length:
+# the grid rows and the long runs recorded with --long
+SAME_RECIPE_TAGS, SAME_RECIPE_LONG = ("r8n1e3", "r8n1e3h"), "pool8n1e3_"
+
+
+def growth_extrapolation(runs: list[dict], out: Path) -> list[str]:
+    """Least-squares power laws through the best recipe's runs of every length: test rmse_50 and
+    rmse_50 / rmse_1 against training steps, and the steps at which each would reach the issue's
+    rmse_50 / rmse_1 <= 15 (an extrapolation, said so in the report)."""
+    points = [(r["steps"], r["scores"]["test"]["rmse_50"]["mean"], r["scores"]["test"]["rmse_1"]["mean"])
+              for r in runs if r["tag"] in SAME_RECIPE_TAGS]
+    points += [(rec["steps"], rec["test"]["rmse_50"]["mean"], rec["test"]["rmse_1"]["mean"])
+               for rec in (json.loads(p.read_text()) for p in sorted(out.glob(f"{SAME_RECIPE_LONG}*.json")))]
+    if len({n for n, _, _ in points}) < 2:
+        return []
+    steps, r50, r1 = (np.array(v, float) for v in zip(*points))
+    fit50 = stats.linregress(np.log(steps), np.log(r50))
+    fit_ratio = stats.linregress(np.log(steps), np.log(r50 / r1))
+    longest = steps >= 0.9 * steps.max()
+    goal50 = 15 * r1[longest].mean()  # rmse_50 that meets 15 if rmse_1 stays where the longest runs have it
+    at = {name: float(np.exp((np.log(goal) - f.intercept) / f.slope)) if f.slope < 0 else float("inf")
+          for name, f, goal in (("rmse_50", fit50, goal50), ("ratio", fit_ratio, 15.0))}
+    return ["", f"Extrapolation, not a measurement: power laws fitted (least squares on log-log) through the "
+                f"{len(points)} runs of the best recipe (rows {', '.join(SAME_RECIPE_TAGS)} and the long runs "
+                f"{SAME_RECIPE_LONG}*; {int(steps.min())}–{int(steps.max())} steps at batch 8, test split). "
+                f"Test rmse_50 ∝ steps^{fit50.slope:.3f} (r² {fit50.rvalue ** 2:.2f}); rmse_50 / rmse_1 ∝ "
+                f"steps^{fit_ratio.slope:.3f} (r² {fit_ratio.rvalue ** 2:.2f}): RMSE@1 falls too, as "
+                f"steps^{fit50.slope - fit_ratio.slope:.3f}. rmse_50 would reach 15 × the mean RMSE@1 of the runs "
+                f"within 10% of the longest's length ({goal50:.3g}) after about {at['rmse_50']:,.0f} "
+                f"steps; the fitted ratio would reach 15 after about {at['ratio']:,.0f} steps."]
 
 
 def main(spec_path="experiments/accuracy.yaml"):
@@ -269,7 +302,7 @@ def main(spec_path="experiments/accuracy.yaml"):
     if warm:
         lines += ["", *warm]
     growth, growth_pics = growth_during_training(runs, base["valid"], out)
-    lines += growth
+    lines += growth + growth_extrapolation(runs, out)
     lines += [""] + [f"![{p.stem}]({p.name})" for p in pics + growth_pics]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     print(out / "report.md")
@@ -325,6 +358,7 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
                      f"{fmt([t['rmse_all']['mean'] / t['rest_rmse_all']['mean'] for t in t3], 3)}× rest")
     warm = warm_unroll_lines(out)
     lines += [f"- {warm[0]}", *(f"  {line}" for line in warm[1:])] if warm else []
+    lines += [f"- {line}" for line in growth_extrapolation(runs, out) if line]
     for path in sorted(out.glob("one_step_*.json")):
         fit = json.loads(path.read_text())
         repeat = fit.get("repeat_last_step_relative_error")
