@@ -290,7 +290,8 @@ def test_displacement_target_scores_the_state_and_steps_to_it(plate_data):
     k, t = 1, 6
     traj = ds.trajectory(k)
     x0, x_next = traj["mesh_pos"].astype(np.float64), traj["world_pos"][t + 1].astype(np.float64)
-    batch = ds.batch_at([(k, t)], [ds.noisy_state(k, t, 3)])
+    x_t = ds.noisy_state(k, t, 3)
+    batch = ds.batch_at([(k, t)], [x_t])
     sim = LearnedSimulator(small_cfg(target="displacement"))
     loss, delta = sim.loss_and_delta(batch, accumulate=True)
     mask = batch.mask_mesh.numpy()
@@ -304,7 +305,6 @@ def test_displacement_target_scores_the_state_and_steps_to_it(plate_data):
     err = torch.cat([((pred_mesh - norm(u_mesh)) ** 2)[batch.mask_mesh],
                      ((pred_elem - sim.normalizers.target_elem(u_elem)) ** 2)[batch.mask_elem]])
     assert loss.item() == pytest.approx(err.sum(1).mean().item(), rel=1e-4)  # summed over components
-    x_t = ds.noisy_state(k, t, 3)
     stepped = x_t[mask] + delta.detach().numpy()[mask]
     np.testing.assert_allclose(stepped, x0[mask] + norm.inverse(pred_mesh).numpy()[mask], atol=1e-6)
     np.testing.assert_allclose(sim.predict_delta(batch).numpy(), delta.detach().numpy(), atol=1e-7)

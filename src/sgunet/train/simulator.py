@@ -43,8 +43,7 @@ class LearnedSimulator(nn.Module):
         if self.target not in ("delta", "displacement"):
             raise ValueError(f"model.target must be 'delta' or 'displacement', got {self.target!r}")
         self.displacement = displacement_columns(self.dim)
-        self.hidden_columns = [] if model_cfg.get("node_displacement", True) else \
-            list(displacement_columns(model_cfg["dim"]).items())
+        self.hidden_columns = [] if model_cfg.get("node_displacement", True) else list(self.displacement.items())
         # kept out of the module tree (and so out of state_dict): the compiled view shares the weights
         object.__setattr__(self, "_compiled", None)
 
