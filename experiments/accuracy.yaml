@@ -193,3 +193,10 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3h,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]"]}
+  # the edge vector after the prescribed step (model.edge_lookahead) on r8n1e3: the step's load is
+  # where the obstacle goes next, which r8n1e3's encoder sees only at the obstacle's mesh nodes, some
+  # hops from the plate, while its element processor runs on contact edges of the current positions;
+  # the one-step fit is the weak part of every recipe (relative step error ~0.47, 0.34 next to the obstacle)
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3la,
+     overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+                 data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", model.edge_lookahead=true]}

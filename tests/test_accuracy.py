@@ -8,6 +8,7 @@ from sgunet.train.dataset import TrajectoryDataset
 from sgunet.fem import scenarios
 from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, largest_step_jump
 from sgunet.graph.builder import GraphBuilder
+from sgunet.graph.hetero import KINEMATIC_TYPES
 from sgunet.train.loop import _lr_lambda, pushforward_batch, unrolled_loss
 from sgunet.train.metrics import baseline_rmse, trivial_predictions
 from sgunet.train.rollout import learned_step, rollout, rollout_many
@@ -281,6 +282,33 @@ def test_edge_strain_inputs_are_the_change_of_each_edge(plate_data):
     assert raw.shape[1] == 3 * 2 + 3
     np.testing.assert_allclose(raw[:, 6:].numpy(), expected, atol=2e-6)
     assert np.abs(expected).max() > 1e-3  # the plate is deformed at this step
+
+
+def test_edge_lookahead_inputs_are_each_edge_after_the_prescribed_step(plate_data):
+    """``model.edge_lookahead``: every edge's extra columns are its vector and length at the
+    positions where the kinematic nodes have made their step x^{t+1} - x^t and the normal nodes
+    are still at x^t (elements at their vertices' mean), hand-computed here for contact and mesh edges."""
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
+    k, t = 1, 6
+    traj, topo = ds.trajectory(k), ds.topology(k)
+    x_t, x_next = traj["world_pos"][t].astype(np.float64), traj["world_pos"][t + 1].astype(np.float64)
+    batch = ds.batch_at([(k, t)], [x_t])
+    sim = LearnedSimulator(small_cfg(edge_lookahead=True))
+    assert torch.isfinite(sim(batch, accumulate=True))
+    kinematic = np.isin(topo.node_type, KINEMATIC_TYPES)
+    ahead = np.where(kinematic[:, None], x_next, x_t)
+    ahead_elem = ahead[topo.cells].mean(axis=1)
+    contact = batch.edge_sets["contact"].index.numpy()
+    assert contact.shape[1] > 0  # the obstacle touches the plate at this step
+    for name, pos_src, pos_tgt, index in (("contact", ahead_elem, ahead_elem, contact), ("mm", ahead, ahead, topo.mm)):
+        rel = pos_src[index[0]] - pos_tgt[index[1]]
+        expected = np.concatenate([rel, np.linalg.norm(rel, axis=1)[:, None]], 1)
+        raw = sim.normalizers.edges[name].inverse(sim._inputs(batch)["edge_attr"][name])
+        assert raw.shape[1] == 2 * 3 + 3
+        np.testing.assert_allclose(raw[:, 6:].numpy(), expected, atol=2e-6)
+    # the contact edges see the obstacle's step: their lookahead differs from x_ij^t
+    moved = ahead_elem[contact[0]] - ahead_elem[contact[1]] - batch.edge_sets["contact"].features[:, 3:5].numpy()
+    assert np.abs(moved).max() > 1e-4
 
 
 def test_displacement_target_scores_the_state_and_steps_to_it(plate_data):

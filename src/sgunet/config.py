@@ -38,7 +38,7 @@ SCHEMA = {
              "smooth_noise_hops": INT, "history_noise_std": NUMBER},
     "model": {"type": ("sgunet", "mgn"), "dim": (2, 3), "latent": INT, "hidden_layers": INT, "encoder_steps": INT,
               "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG, "history": FLAG,
-              "edge_strain": FLAG, "target": ("delta", "displacement")},
+              "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement")},
     "train": {"batch_size": INT, "steps": INT, "lr": NUMBER, "lr_final": NUMBER, "lr_warmup": INT,
               "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG,
               "valid_every": INT, "valid_trajectories": INT, "valid_steps": (INT, None), "log_every": INT,

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from .batch import GraphBatch
-from .hetero import KINEMATIC_TYPES, NUM_NODE_TYPES, MeshTopology, candidate_sets, contact_edges
+from .hetero import KINEMATIC_TYPES, NUM_NODE_TYPES, MeshTopology, candidate_sets, contact_edges, motion_columns
 from .records import EDGE_SETS, EdgeSet, PooledLevel
 
 # candidate pairs per distance block of the contact search (float64: 128 MiB of distances)
@@ -179,6 +179,26 @@ class GraphBuilder:
             edge_sets={k: edge_sets[k] for k in EDGE_SETS}, levels=levels,
             target_mesh=(x_next - x_t).float(), target_elem=(e_next - e_t).float(),
             mask_mesh=self.mask_mesh, mask_elem=self.mask_elem, num_graphs=self.num_graphs)
+
+
+def edge_lookahead(batch: GraphBatch, dim: int) -> dict[str, torch.Tensor]:
+    """Per edge set, x~_ij | |x~_ij| [E_s, d+1] (float32): the edge vector once the kinematic nodes
+    have made their prescribed step and the others have not moved yet, read from a batch's features
+    (x_ij^t and the mesh nodes' motion columns; an element node moves with the mean of its
+    vertices). On a contact edge it is how close the obstacle comes to a plate element if the plate
+    does not give way, the load of the step, which x_ij^t and the motion at the obstacle's mesh
+    nodes show only some hops apart (beyond the paper)."""
+    motion = {"mesh": batch.x_mesh[:, motion_columns(dim)]}
+    me = batch.edge_sets["me"].index
+    moved = torch.zeros((batch.num_elem, dim), dtype=motion["mesh"].dtype, device=motion["mesh"].device)
+    motion["elem"] = moved.index_add_(0, me[1], motion["mesh"].index_select(0, me[0])) / (dim + 1)  # d+1 vertices a cell
+    out = {}
+    for name, (src, tgt) in EDGE_SETS.items():
+        es = batch.edge_sets[name]
+        rel = (es.features[:, dim + 1:2 * dim + 1] + motion[src].index_select(0, es.index[0])
+               - motion[tgt].index_select(0, es.index[1]))
+        out[name] = torch.cat([rel, torch.linalg.vector_norm(rel, dim=1, keepdim=True)], dim=1)
+    return out
 
 
 def stacked(arrays: Sequence[np.ndarray], device: str | torch.device = "cpu") -> torch.Tensor:

@@ -37,6 +37,11 @@ def displacement_columns(dim: int) -> dict[str, slice]:
     return {"x_mesh": slice(NUM_NODE_TYPES, NUM_NODE_TYPES + dim), "x_elem": slice(2, 2 + dim)}
 
 
+def motion_columns(dim: int) -> slice:
+    """Columns of the prescribed motion x^{t+1} - x^t (0 at normal nodes) in the mesh-node features."""
+    return slice(NUM_NODE_TYPES + dim, NUM_NODE_TYPES + 2 * dim)
+
+
 def _both_directions(pairs: np.ndarray) -> np.ndarray:
     return np.concatenate([pairs.T, pairs[:, ::-1].T], axis=1).astype(np.int64)
 

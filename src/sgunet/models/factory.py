@@ -5,6 +5,7 @@ import math
 
 import torch
 
+from .heterogeneous import feature_sizes
 from .mgn import MeshGraphNet
 from .sgunet import SguNet
 
@@ -12,10 +13,19 @@ MODEL_KEYS = {"sgunet": {"type", "dim", "latent", "hidden_layers", "encoder_step
               "mgn": {"type", "dim", "latent", "hidden_layers", "encoder_steps", "processor_steps"}}
 
 
+def input_sizes(cfg: dict) -> dict:
+    """Raw feature widths of a model config's inputs (:func:`~sgunet.models.heterogeneous.feature_sizes`):
+    optional ``history`` (the last step's motion, see ``sgunet.graph.hetero``), ``edge_strain``
+    (x_ij^t - x_ij^0, ``sgunet.graph.hetero.edge_strain``) and ``edge_lookahead`` (the edge after
+    the prescribed step, ``sgunet.graph.builder.edge_lookahead``)."""
+    return feature_sizes(int(cfg["dim"]), history=bool(cfg.get("history", False)),
+                         edge_strain=bool(cfg.get("edge_strain", False)),
+                         edge_lookahead=bool(cfg.get("edge_lookahead", False)))
+
+
 def build_model(cfg: dict) -> SguNet | MeshGraphNet:
     """cfg: {type: sgunet|mgn, dim, latent, hidden_layers, encoder_steps, gunet_steps + ratios | processor_steps},
-    optional ``history`` (inputs include the last step's motion, see ``sgunet.graph.hetero``) and
-    ``edge_strain`` (edge inputs include x_ij^t - x_ij^0, see ``sgunet.graph.hetero.edge_strain``)."""
+    and the optional inputs of :func:`input_sizes`."""
     kind = cfg.get("type")
     if kind not in MODEL_KEYS:
         raise ValueError(f"model.type must be 'sgunet' or 'mgn', got {kind!r}")
@@ -23,8 +33,7 @@ def build_model(cfg: dict) -> SguNet | MeshGraphNet:
     if missing:
         raise ValueError(f"model config lacks {sorted(missing)} for type '{kind}'")
     common = dict(dim=cfg["dim"], latent=cfg["latent"], encoder_steps=cfg["encoder_steps"],
-                  hidden_layers=cfg["hidden_layers"], history=bool(cfg.get("history", False)),
-                  edge_strain=bool(cfg.get("edge_strain", False)))
+                  hidden_layers=cfg["hidden_layers"], sizes=input_sizes(cfg))
     if kind == "sgunet":
         ratios = [int(r) for r in cfg["ratios"]]
         if any(r < 1 for r in ratios):

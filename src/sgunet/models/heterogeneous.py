@@ -16,22 +16,24 @@ from .layers import MLP, GraphNetBlock, Processor
 EDGE_INPUTS = tuple(EDGE_SETS)
 
 
-def feature_sizes(dim: int, num_node_types: int = 4, history: bool = False, edge_strain: bool = False) -> dict:
+def feature_sizes(dim: int, num_node_types: int = 4, history: bool = False, edge_strain: bool = False,
+                  edge_lookahead: bool = False) -> dict:
     """Raw feature widths for a d-dimensional mesh (see ``sgunet.graph.hetero``); ``history`` adds
     the last step's motion x^t - x^{t-1} (d columns) to mesh and element nodes, ``edge_strain``
-    x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0| (d + 1 columns) to every edge set."""
+    x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0| and ``edge_lookahead`` the edge vector after the
+    kinematic nodes' prescribed step (``sgunet.graph.builder.edge_lookahead``; d + 1 columns each)
+    to every edge set."""
     extra = dim if history else 0
-    return {"mesh": num_node_types + 2 * dim + extra, "elem": 2 + dim + extra,
-            "edge": 2 * dim + 2 + (dim + 1 if edge_strain else 0), "out": dim}
+    derived = (dim + 1) * (int(edge_strain) + int(edge_lookahead))
+    return {"mesh": num_node_types + 2 * dim + extra, "elem": 2 + dim + extra, "edge": 2 * dim + 2 + derived, "out": dim}
 
 
 class Encoder(nn.Module):
-    """Node/edge MLPs to the latent size, then Processors M->M, E->E (with contact) and M->E."""
+    """Node/edge MLPs to the latent size, then Processors M->M, E->E (with contact) and M->E.
+    ``sizes``: raw feature widths (:func:`feature_sizes`)."""
 
-    def __init__(self, dim: int, latent: int, steps: int, hidden_layers: int = 2, history: bool = False,
-                 edge_strain: bool = False):
+    def __init__(self, sizes: dict, latent: int, steps: int, hidden_layers: int = 2):
         super().__init__()
-        sizes = feature_sizes(dim, history=history, edge_strain=edge_strain)
         self.mesh_mlp = MLP(sizes["mesh"], latent, latent, hidden_layers)
         self.elem_mlp = MLP(sizes["elem"], latent, latent, hidden_layers)
         self.edge_mlps = nn.ModuleDict({k: MLP(sizes["edge"], latent, latent, hidden_layers) for k in EDGE_INPUTS})
@@ -69,13 +71,13 @@ class Decoder(nn.Module):
 
 
 class MeshSimulator(nn.Module):
-    """Encoder -> ``process`` (GUnet or flat Processor on G^E) -> Decoder."""
+    """Encoder -> ``process`` (GUnet or flat Processor on G^E) -> Decoder. ``sizes``: raw feature
+    widths (:func:`feature_sizes`; default: the paper's features of a d-dimensional mesh)."""
 
-    def __init__(self, dim: int, latent: int, encoder_steps: int, hidden_layers: int = 2, history: bool = False,
-                 edge_strain: bool = False):
+    def __init__(self, dim: int, latent: int, encoder_steps: int, hidden_layers: int = 2, sizes: dict | None = None):
         super().__init__()
         self.dim, self.latent = dim, latent
-        self.encoder = Encoder(dim, latent, encoder_steps, hidden_layers, history, edge_strain)
+        self.encoder = Encoder(sizes or feature_sizes(dim), latent, encoder_steps, hidden_layers)
         self.decoder = Decoder(dim, latent, hidden_layers)
 
     def process(self, batch: GraphBatch, h_elem: torch.Tensor, e_elem: torch.Tensor) -> torch.Tensor:  # pragma: no cover

@@ -8,9 +8,9 @@ from torch import nn
 
 from .normalization import GraphNormalizers
 from ..graph.batch import GraphBatch
+from ..graph.builder import edge_lookahead
 from ..graph.hetero import displacement_columns, edge_strain
-from ..models import build_model
-from ..models.heterogeneous import feature_sizes
+from ..models import build_model, input_sizes
 from .device import autocast, check_precision
 
 log = logging.getLogger(__name__)
@@ -24,7 +24,9 @@ class LearnedSimulator(nn.Module):
     ``model_cfg["history"] = True``: the inputs also hold the last step's motion x^t - x^{t-1}
     (``history`` tells the data and rollout code to build them). ``model_cfg["edge_strain"] = True``:
     the edge inputs also hold x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0|, derived here from the edge
-    features (beyond the paper). ``model_cfg["target"] = "displacement"``: the model predicts each
+    features (beyond the paper). ``model_cfg["edge_lookahead"] = True``: the edge inputs also hold
+    the edge vector after the kinematic nodes' prescribed step (:func:`~sgunet.graph.builder.edge_lookahead`,
+    beyond the paper). ``model_cfg["target"] = "displacement"``: the model predicts each
     node's displacement from rest x^{t+1} - x^0 instead of the step Delta x = x^{t+1} - x^t (the
     paper's); Delta x is then that minus x^t - x^0 (beyond the paper: a frictionless quasi-static
     state is a function of the load, so an error made at one step need not carry over to the next).
@@ -35,8 +37,8 @@ class LearnedSimulator(nn.Module):
         self.model = build_model(model_cfg)
         self.history = bool(model_cfg.get("history", False))
         self.dim, self.strain_inputs = int(model_cfg["dim"]), bool(model_cfg.get("edge_strain", False))
-        self.normalizers = GraphNormalizers(feature_sizes(self.dim, history=self.history,
-                                                          edge_strain=self.strain_inputs))
+        self.lookahead_inputs = bool(model_cfg.get("edge_lookahead", False))
+        self.normalizers = GraphNormalizers(input_sizes(model_cfg))
         self.loss_on_elements = loss_on_elements
         self.precision = check_precision(precision)
         self.target = model_cfg.get("target", "delta")
@@ -62,9 +64,15 @@ class LearnedSimulator(nn.Module):
 
     def _inputs(self, batch, accumulate: bool = False) -> dict:
         edge_attr = None
-        if self.strain_inputs:
-            edge_attr = {k: torch.cat([es.features, edge_strain(es.features, self.dim)], dim=1)
-                         for k, es in batch.edge_sets.items()}
+        if self.strain_inputs or self.lookahead_inputs:
+            columns = {k: [es.features] for k, es in batch.edge_sets.items()}
+            if self.strain_inputs:
+                for k, es in batch.edge_sets.items():
+                    columns[k].append(edge_strain(es.features, self.dim))
+            if self.lookahead_inputs:
+                for k, ahead in edge_lookahead(batch, self.dim).items():
+                    columns[k].append(ahead)
+            edge_attr = {k: torch.cat(c, dim=1) for k, c in columns.items()}
         inputs = self.normalizers.inputs(batch, accumulate, edge_attr)
         for key, columns in self.hidden_columns:
             inputs[key] = inputs[key].clone()
