@@ -98,7 +98,9 @@ CHOICES = [("r8", "lr1e3nodisp", "pooling ratio 8 vs Table 1's 2, same recipe"),
            ("r8u3e3", "r8n1e3", "input-noise std drawn per sample from [0, 0.003] vs 0.001 fixed, on the best recipe"),
            ("r8n1e3noclip", "r8n1e3", "no gradient clipping vs a clip at 1.0, on the best recipe"),
            ("r8n1e3abs", "r8n1e3", "the displacement from rest x^{t+1} − x^0 as the target vs the step, on the best recipe"),
-           ("r8n1e3h", "r8n1e3", "the best recipe re-run (session 14, AVX2 machine, fp32, two runs side by side) vs its first runs")]
+           ("r8n1e3h", "r8n1e3", "the best recipe re-run (session 14, AVX2 machine, fp32, two runs side by side) vs its first runs"),
+           ("r8n1e3la", "r8n1e3h", "each edge after the prescribed step as edge inputs (model.edge_lookahead) vs none, on the "
+                                   "best recipe, both rows run alike (AVX2 machine, fp32, two runs side by side)")]
 # comparisons that chose nothing (the validation p-value is then not "the choice")
 FINDINGS = {("n1e3", "mgnn1e3"), ("r8n1e3h", "r8n1e3")}
 
