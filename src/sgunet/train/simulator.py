@@ -63,16 +63,13 @@ class LearnedSimulator(nn.Module):
         return next(self.parameters()).device
 
     def _inputs(self, batch, accumulate: bool = False) -> dict:
-        edge_attr = None
-        if self.strain_inputs or self.lookahead_inputs:
-            columns = {k: [es.features] for k, es in batch.edge_sets.items()}
-            if self.strain_inputs:
-                for k, es in batch.edge_sets.items():
-                    columns[k].append(edge_strain(es.features, self.dim))
-            if self.lookahead_inputs:
-                for k, ahead in edge_lookahead(batch, self.dim).items():
-                    columns[k].append(ahead)
-            edge_attr = {k: torch.cat(c, dim=1) for k, c in columns.items()}
+        derived = []  # per option, {edge set: extra columns}, appended in feature_sizes' order
+        if self.strain_inputs:
+            derived.append({k: edge_strain(es.features, self.dim) for k, es in batch.edge_sets.items()})
+        if self.lookahead_inputs:
+            derived.append(edge_lookahead(batch, self.dim))
+        edge_attr = {k: torch.cat([es.features, *(d[k] for d in derived)], dim=1)
+                     for k, es in batch.edge_sets.items()} if derived else None
         inputs = self.normalizers.inputs(batch, accumulate, edge_attr)
         for key, columns in self.hidden_columns:
             inputs[key] = inputs[key].clone()
