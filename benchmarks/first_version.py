@@ -13,7 +13,8 @@ import torch
 from torch import nn
 
 from sgunet.graph.batch import GraphBatch
-from sgunet.graph.hetero import KINEMATIC_TYPES, NUM_NODE_TYPES, contact_edges
+from sgunet.graph.contact import contact_edges
+from sgunet.graph.features import KINEMATIC_TYPES, NUM_NODE_TYPES
 from sgunet.graph.pooling import coarsen_edges
 from sgunet.graph.records import EDGE_SETS, EdgeSet, PooledLevel
 from sgunet.models.layers import GraphNetBlock, scatter_sum

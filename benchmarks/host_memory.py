@@ -30,10 +30,9 @@ def child(args) -> dict:
 
     from sgunet.config import load_config
     from sgunet.graph.builder import build_batch
-    from sgunet.graph.hetero import build_topology
-    from sgunet.train.loop import ratios_of
-    from sgunet.train.rollout import rollout
-    from sgunet.train.simulator import LearnedSimulator
+    from sgunet.graph.hetero import StaticGraph, build_topology
+    from sgunet.simulate.rollout import SimulationCase, rollout
+    from sgunet.simulate.simulator import LearnedSimulator
 
     torch.set_num_threads(1)
     cfg = load_config("sgunet_deforming_plate")
@@ -41,23 +40,24 @@ def child(args) -> dict:
     plates = {n: fea_trajectory(n, args.steps + 2, args.cache) for n in (args.small, args.large)}
     h = {n: plate_edge_length(t) for n, t in plates.items()}
     # as rollout_vs_fea.py: the contact radius in edge lengths that gives the small plate the config's radius
-    radius_h = cfg["data"]["contact_radius"] / h[args.small]
+    radius_h = cfg.data.contact_radius / h[args.small]
     order = ([args.small] if args.after_small else []) + [args.large]
-    topos = {n: build_topology(t["mesh_pos"], t["cells"], t["node_type"], t["body"], t["lame"], ratios_of(cfg["model"]))
+    topos = {n: build_topology(t["mesh_pos"], t["cells"], t["node_type"], t["body"], t["lame"], cfg.model.pooling_ratios)
              for n, t in plates.items()}
     torch.manual_seed(0)
-    sim = LearnedSimulator(cfg["model"], precision="bf16")
+    sim = LearnedSimulator(cfg.model, precision="bf16")
     # sane normalisers from the first plate rolled out (the values do not change a step's work)
     x = plates[order[0]]["world_pos"].astype(np.float64)
-    sim(build_batch([topos[order[0]]], [x[0]], [x[1]], [x[2]], [cfg["data"]["contact_radius"]]), accumulate=True)
+    sim(build_batch([StaticGraph(topos[order[0]], x[0], cfg.data.contact_radius)], [x[1]], [x[2]]), accumulate=True)
     sim.eval()
     for n in order:
-        traj, topo, radius = plates[n], topos[n], radius_h * h[n]
-        rollout(sim, traj, topo, radius, 1)  # warm-up
+        traj = plates[n]
+        case = SimulationCase(traj, StaticGraph(topos[n], traj["mesh_pos"].astype(np.float64), radius_h * h[n]))
+        rollout(sim, case, 1)  # warm-up
         seconds, faults = [], []
         for _ in range(args.steps):
             f0, t0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt, time.perf_counter()
-            rollout(sim, traj, topo, radius, 1)
+            rollout(sim, case, 1)
             seconds.append(time.perf_counter() - t0)
             faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
         out[f"plate_{n}"] = {"vertices": int(len(traj["mesh_pos"])), "s_per_step": float(np.median(seconds)),

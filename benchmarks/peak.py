@@ -4,7 +4,7 @@ import time
 
 import torch
 
-from sgunet.train.device import native_bf16
+from sgunet.simulate.device import native_bf16
 
 
 def gemm_gflop_per_s(rows: int, inner: int, cols: int, dtype: torch.dtype, device: torch.device, repeats: int = 10,

@@ -14,7 +14,7 @@ version's path and the fast path measured in the same run:
 
 Each size runs in a fresh process of this script (``--shared-process``: all in this one): in one
 process, after the smaller sizes had run, the eager step at the largest size was far slower than
-in a fresh process (the timings are in session 9's note on issue 10).
+in a fresh process.
 
 Sizes are the generator's ``target_vertices``; the meshes' actual vertex counts are reported (about
 0.65-0.85 of the target for these plates).
@@ -65,12 +65,11 @@ from peak import machine_peaks
 from sgunet.config import load_config
 from sgunet.fem.scenarios import deforming_plate
 from sgunet.graph.builder import GraphBuilder, build_batch
-from sgunet.graph.hetero import build_topology
+from sgunet.graph.hetero import StaticGraph, build_topology
 from sgunet.mesh import mean_edge_length
-from sgunet.train.device import effective_precision, resolve_device
-from sgunet.train.loop import ratios_of
-from sgunet.train.rollout import rollout
-from sgunet.train.simulator import LearnedSimulator
+from sgunet.simulate.device import effective_precision, resolve_device
+from sgunet.simulate.rollout import SimulationCase, rollout
+from sgunet.simulate.simulator import LearnedSimulator
 
 MODELS = ("sgunet_deforming_plate", "mgn_deforming_plate")
 
@@ -83,7 +82,7 @@ def timed_rollout(sim, traj, topo, radius, steps, device, first_version=False):
         with first_version_blocks():
             first_version_rollout(sim, traj, topo, radius, steps)
     else:
-        rollout(sim, traj, topo, radius, steps)
+        rollout(sim, SimulationCase(traj, StaticGraph(topo, traj["mesh_pos"].astype(np.float64), radius)), steps)
     if device.type == "cuda":
         torch.cuda.synchronize()
     return (time.perf_counter() - t0) / steps
@@ -93,7 +92,7 @@ def graph_seconds(topo, traj, radius, device, host: bool, repeats: int = 3) -> f
     """Wall time (s) of building one step's batch on ``device``, the host path or the engine."""
     x = traj["world_pos"].astype(np.float64)
     mesh_pos = traj["mesh_pos"].astype(np.float64)
-    engine = None if host else GraphBuilder([topo], [mesh_pos], [radius], device)
+    engine = None if host else GraphBuilder([StaticGraph(topo, mesh_pos, radius)], device)
     xt, xn = (torch.from_numpy(x[s]).to(device) for s in (2, 3))
     seconds = []
     for _ in range(repeats + 1):  # the first is a warm-up
@@ -112,7 +111,7 @@ def graph_seconds(topo, traj, radius, device, host: bool, repeats: int = 3) -> f
 def same_batch(topo, x: np.ndarray, radius: float) -> None:
     """Fails unless the first version's host builder and the engine build the same batch."""
     host = first_version_batch(topo, x[0], x[2], x[3], radius)
-    engine = build_batch([topo], [x[0]], [x[2]], [x[3]], [radius])
+    engine = build_batch([StaticGraph(topo, x[0], radius)], [x[2]], [x[3]])
     for field in ("x_mesh", "x_elem", "target_mesh", "target_elem", "mask_mesh", "mask_elem"):
         torch.testing.assert_close(getattr(engine, field), getattr(host, field), rtol=0, atol=1e-6, msg=field)
     for name, es in host.edge_sets.items():
@@ -203,23 +202,23 @@ def main():
         x = traj["world_pos"].astype(np.float64)
         for name in MODELS:
             cfg = load_config(name)
-            absolute = cfg["data"]["contact_radius"]
+            absolute = cfg.data.contact_radius
             radius_h = radius_h or absolute / h
             topo = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj["body"], traj["lame"],
-                                  ratios_of(cfg["model"]))
+                                  cfg.model.pooling_ratios)
             if name not in sims:
                 torch.manual_seed(0)
-                sim = LearnedSimulator(cfg["model"])
-                sim(build_batch([topo], [x[0]], [x[1]], [x[2]], [absolute]), accumulate=True)  # sane normalisers
+                sim = LearnedSimulator(cfg.model)
+                sim(build_batch([StaticGraph(topo, x[0], absolute)], [x[1]], [x[2]]), accumulate=True)  # sane normalisers
                 sims[name] = {"eager": sim.to(device).eval()}
             with torch.no_grad(), FlopCounterMode(display=False) as counter:
-                sims[name]["eager"].predict_delta(build_batch([topo], [x[0]], [x[2]], [x[3]], [radius_h * h], device=device))
+                sims[name]["eager"].predict_delta(build_batch([StaticGraph(topo, x[0], radius_h * h)], [x[2]], [x[3]], device=device))
             r = {"gflop_per_step": counter.get_total_flops() / 1e9}
             r["bound_s_per_step"] = r["gflop_per_step"] / peak
             r["bound_speedup_vs_fea"] = row["fea_s_per_step"] / r["bound_s_per_step"]
             for path, precision, compiled in paths:
                 if compiled and "compiled" not in sims[name]:
-                    twin = LearnedSimulator(cfg["model"])
+                    twin = LearnedSimulator(cfg.model)
                     twin.load_state_dict(sims[name]["eager"].state_dict())
                     sims[name]["compiled"] = twin.to(device).eval().compile()
                     sims[name]["compiled"].precision = precision
@@ -232,7 +231,7 @@ def main():
                 old = path == "first_version"
                 timed_rollout(sim, traj, topo, radius, 1, device, old)  # warm-up (and any recompilation)
                 steps = 2 if n >= 10000 else 4
-                edge_sets = build_batch([topo], [x[0]], [x[steps]], [x[steps + 1]], [radius]).edge_sets
+                edge_sets = build_batch([StaticGraph(topo, x[0], radius)], [x[steps]], [x[steps + 1]]).edge_sets
                 edges = sum(es.index.shape[1] for es in edge_sets.values())
                 r[path] = {"s_per_step": timed_rollout(sim, traj, topo, radius, steps, device, old),
                            "contact_radius": radius, "contact_edges": int(edge_sets["contact"].index.shape[1]),

@@ -37,9 +37,10 @@ from peak import machine_peaks
 
 from sgunet.config import load_config
 from sgunet.data.generate import generate
-from sgunet.train.device import effective_precision, resolve_device
-from sgunet.train.loop import adam, dataset_for
-from sgunet.train.simulator import LearnedSimulator
+from sgunet.simulate.device import effective_precision, resolve_device
+from sgunet.simulate.dataset import dataset_for
+from sgunet.train.optim import adam
+from sgunet.simulate.simulator import LearnedSimulator
 
 
 def step_fn(sim, opt, batch):
@@ -54,7 +55,7 @@ def step_fn(sim, opt, batch):
 
 def measure(cfg, batch, precision, repeats, device, compiled=False, first_version=False):
     torch.manual_seed(0)
-    sim = LearnedSimulator(cfg["model"], precision=precision).to(device)
+    sim = LearnedSimulator(cfg.model, precision=precision).to(device)
     # the first version's Adam looped over the parameters; today's training runs' is fused
     opt = torch.optim.Adam(sim.parameters(), 1e-4) if first_version else adam(sim.parameters(), 1e-4, device)
     step = step_fn(sim, opt, batch)

@@ -1,6 +1,6 @@
 name: accuracy
 description: >
-  Training recipes against error accumulation (issue 13), SguNet (and the MGN baseline, tags mgn*) on freshly generated 2D plates
+  Training recipes against error accumulation: SguNet (and the MGN baseline, tags mgn*) on freshly generated 2D plates
   with the continuity rule (150 / 20 / 20 trajectories, 50 steps, stored splits, not reshuffled).
   2,000 steps at batch 8 per run; validation rollout RMSE on all 20 validation trajectories every
   250 steps; recipes are compared on validation only, test RMSE is reported for the chosen one.
@@ -188,7 +188,7 @@ grid:
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
                  data.noise_std=0.001, model.node_displacement=false, "model.ratios=[8]", model.target=displacement]}
   # r8n1e3 once more (3 seeds) now that each validation also records the RMSE over the first 1, 10
-  # and 50 steps: how rmse_50 / rmse_1 moves while the model trains (the one target of issue 13
+  # and 50 steps: how rmse_50 / rmse_1 moves while the model trains (the one accuracy target
   # that no recipe meets)
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2, 3], tag: r8n1e3h,
      overrides: [train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,

@@ -1,6 +1,6 @@
 name: accuracy3d
 description: >
-  Issue 13's 3D target, scaled to one core-hour: SguNet (sgunet_deforming_plate, Table 1 row) with
+  The 3D accuracy target, scaled to one core-hour: SguNet (sgunet_deforming_plate, Table 1 row) with
   the 2D default recipe (warm-up + cosine LR from 1e-3, no x^t - x^0 node features, bf16 autocast where the CPU has native bf16: precision auto;
   the recorded runs ran bf16 on a CPU with AVX512-BF16)
   on freshly generated 3D deforming plates with the continuity rule: 60 / 10 / 10 trajectories of 50

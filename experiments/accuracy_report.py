@@ -1,4 +1,4 @@
-"""The accuracy study's report (issue 13): per recipe, validation rollout RMSE against training
+"""The accuracy study's report: per recipe, validation rollout RMSE against training
 step and against wall-clock time (mean over seeds), test RMSE next to the two trivial predictors
 on the same test trajectories, RMSE@1/@10/@50, error growth rmse_50 / rmse_1, Welch p-values of each
 recipe against the first one, and the error against rollout step. Reads the run JSONs of
@@ -19,9 +19,9 @@ from scipy import stats
 
 from sgunet.data.storage import TrajectoryStore
 from sgunet.mesh import OBSTACLE
-from sgunet.experiment import experiment_splits, load_spec
-from sgunet.train.loop import logged_losses
-from sgunet.train.metrics import baseline_rmse, mean_std
+from sgunet.apps.experiment import experiment_splits, load_spec
+from sgunet.train.runlog import logged_losses
+from sgunet.simulate.metrics import baseline_rmse, mean_std
 from sgunet.viz.render import validation_curves
 
 
@@ -98,7 +98,7 @@ CHOICES = [("r8", "lr1e3nodisp", "pooling ratio 8 vs Table 1's 2, same recipe"),
            ("r8u3e3", "r8n1e3", "input-noise std drawn per sample from [0, 0.003] vs 0.001 fixed, on the best recipe"),
            ("r8n1e3noclip", "r8n1e3", "no gradient clipping vs a clip at 1.0, on the best recipe"),
            ("r8n1e3abs", "r8n1e3", "the displacement from rest x^{t+1} − x^0 as the target vs the step, on the best recipe"),
-           ("r8n1e3h", "r8n1e3", "the best recipe re-run (session 14, AVX2 machine, fp32, two runs side by side) vs its first runs"),
+           ("r8n1e3h", "r8n1e3", "the best recipe re-run (AVX2 machine, fp32, two runs side by side) vs its first runs"),
            ("r8n1e3la", "r8n1e3h", "each edge after the prescribed step as edge inputs (model.edge_lookahead) vs none, on the "
                                    "best recipe, both rows run alike (AVX2 machine, fp32, two runs side by side)")]
 # comparisons that chose nothing (the validation p-value is then not "the choice")
@@ -214,7 +214,7 @@ def main(spec_path="experiments/accuracy.yaml"):
     runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
     tags = [g["tag"] for g in spec["grid"] if any(r["tag"] == g["tag"] for r in runs)]  # spec order: old first
     base = {split: baselines(spec, split, 0) for split in ("valid", "test")}
-    lines = ["# Accuracy study (issue 13)", "", spec["description"].strip(), "",
+    lines = ["# Accuracy study", "", spec["description"].strip(), "",
              f"Regenerate: `{spec['command']}` then `python experiments/accuracy_report.py`.", "",
              f"Trivial predictors on the same trajectories — validation: rest {base['valid']['rest_rmse_all']:.4g}, "
              f"rigid follow {base['valid']['follow_rmse_all']:.4g}; test: rest {base['test']['rest_rmse_all']:.4g}, "

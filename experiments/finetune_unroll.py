@@ -1,4 +1,4 @@
-"""Issue 13: does training on the model's own rollouts pay once the model fits single steps?
+"""Does training on the model's own rollouts pay once the model fits single steps?
 
 Every rollout-trained recipe of ``experiments/accuracy.yaml`` (pushforward 1/4/8 steps, unrolled 2/3
 steps) switched on at step 250 of 2,000 and ended worse than plain next-step training: the

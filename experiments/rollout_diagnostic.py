@@ -20,9 +20,9 @@ import torch
 
 from sgunet.graph.builder import GraphBuilder
 from sgunet.mesh import NORMAL, OBSTACLE
-from sgunet.train.evaluate import load_run
-from sgunet.train.loop import dataset_for
-from sgunet.train.rollout import learned_step, rollout
+from sgunet.simulate.evaluate import load_run
+from sgunet.simulate.dataset import dataset_for
+from sgunet.simulate.rollout import learned_step, rollout
 
 
 def validation_run():
@@ -49,10 +49,10 @@ def main():
     squares = {band: {"error": [], "displacement": []} for band in BANDS}  # per plate: [steps] mean squares
     for k in range(min(10, len(ds.items))):
         traj, topo = ds.trajectory(k), ds.topology(k)
-        world, mesh_pos = traj["world_pos"].astype(float), traj["mesh_pos"].astype(float)
-        pred, _ = rollout(sim, traj, topo, ds.radius(k))
+        world = traj["world_pos"].astype(float)
+        pred, _ = rollout(sim, ds.case(k))
         normal = topo.node_type == NORMAL
-        builder = GraphBuilder([topo], [mesh_pos], [ds.radius(k)])
+        builder = GraphBuilder([ds.static_graph(k)])
         rms = lambda v: float(np.sqrt((v[normal] ** 2).sum(-1).mean()))  # noqa: E731
         for values in per_step.values():
             values.append([])  # this plate's curve

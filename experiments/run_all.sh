@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every experiment of issue 6 in priority order; each step resumes where an earlier call stopped.
+# Every experiment in priority order; each step resumes where an earlier call stopped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1

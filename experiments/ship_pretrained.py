@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from sgunet.models import build_model, parameter_count
-from sgunet.train.checkpoint import load_checkpoint, save_checkpoint
-from sgunet.train.finetune import PRETRAINED_DIR
+from sgunet.simulate.checkpoint import load_checkpoint, save_checkpoint
+from sgunet.simulate.shipped import PRETRAINED_DIR
 
 
 def main():

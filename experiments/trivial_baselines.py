@@ -1,6 +1,6 @@
 """Test RMSE of two predictors that learn nothing, on exactly the test trajectories an experiment scores
 (each seed's reshuffled test split, first ``evaluate_limit``), to tell what a learned model's RMSE means
-(``sgunet.train.metrics.trivial_predictions``, the same that ``sgunet evaluate`` reports):
+(``sgunet.simulate.metrics.trivial_predictions``, the same that ``sgunet evaluate`` reports):
 
 - ``rest``: every node stays at its rest position;
 - ``follow``: every free node moves rigidly with the obstacle's mean displacement.
@@ -10,9 +10,9 @@ import json
 import sys
 
 from sgunet.data.storage import TrajectoryStore
-from sgunet.experiment import experiment_splits, load_spec, run_list
+from sgunet.apps.experiment import experiment_splits, load_spec, run_list
 from sgunet.mesh import OBSTACLE
-from sgunet.train.metrics import baseline_rmse, mean_std
+from sgunet.simulate.metrics import baseline_rmse, mean_std
 
 
 def main(spec_path: str) -> dict:

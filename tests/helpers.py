@@ -1,4 +1,6 @@
 """Small meshes and model configs shared by the tests (import: ``from helpers import ...``)."""
+import json
+
 import numpy as np
 
 
@@ -58,3 +60,28 @@ DEEPMIND_META = {"trajectory_length": 3, "features": {  # meta.json of a small D
     "node_type": {"type": "static", "shape": [1, -1, 1], "dtype": "int32"},
     "world_pos": {"type": "dynamic", "shape": [3, -1, 3], "dtype": "float32"},
     "stress": {"type": "dynamic", "shape": [3, -1, 1], "dtype": "float32"}}}
+
+
+POS = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], np.float32)
+
+
+def deepmind_traj(steps=3, still=False):
+    """A DeepMind-format 3D trajectory of two tets (``still``: nothing moves)."""
+    rng = np.random.default_rng(0)
+    return {"cells": np.array([[[1, 0, 2, 3], [1, 2, 3, 4]]], np.int32), "mesh_pos": POS[None],  # first cell negative
+            "node_type": np.array([[[0], [0], [3], [0], [1]]], np.int32),
+            "world_pos": (POS[None] + (0 if still else 0.01) * rng.standard_normal((steps, 5, 3))).astype(np.float32),
+            "stress": rng.random((steps, 5, 1)).astype(np.float32)}
+
+
+def deepmind_folder(root, meta=None, splits=("train", "valid", "test"), trajs=None):
+    root.mkdir(parents=True, exist_ok=True)
+    meta = DEEPMIND_META if meta is None else meta
+    (root / "meta.json").write_text(meta if isinstance(meta, str) else json.dumps(meta))
+    for s in splits:
+        records = [encode_example({k: np.ascontiguousarray(v).tobytes() for k, v in t.items()})
+                   for t in (trajs if trajs is not None else [deepmind_traj(), deepmind_traj()])]
+        write_tfrecord(root / f"{s}.tfrecord", records)
+    return root
+
+

@@ -4,15 +4,18 @@ import pytest
 import torch
 
 from sgunet.data import generate as generate_mod
-from sgunet.train.dataset import TrajectoryDataset
+from sgunet.simulate.dataset import TrajectoryDataset
 from sgunet.fem import scenarios
 from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, largest_step_jump
 from sgunet.graph.builder import GraphBuilder
-from sgunet.graph.hetero import KINEMATIC_TYPES
-from sgunet.train.loop import _lr_lambda, pushforward_batch, unrolled_loss
-from sgunet.train.metrics import baseline_rmse, trivial_predictions
-from sgunet.train.rollout import learned_step, rollout, rollout_many
-from sgunet.train.simulator import LearnedSimulator
+from sgunet.graph.features import KINEMATIC_TYPES
+from sgunet.config import TrainConfig
+from sgunet.graph.hetero import StaticGraph
+from sgunet.train.optim import lr_factor
+from sgunet.train.samples import pushforward_batch, unrolled_loss
+from sgunet.simulate.metrics import baseline_rmse, trivial_predictions
+from sgunet.simulate.rollout import learned_step, rollout, rollout_many
+from sgunet.simulate.simulator import LearnedSimulator
 
 from helpers import small_cfg
 
@@ -83,10 +86,10 @@ def test_trivial_predictors_by_hand():
 
 
 def test_lr_warmup_then_cosine():
-    f = _lr_lambda({"lr": 1.0, "lr_final": 0.1, "lr_warmup": 10, "lr_schedule": "cosine"}, 110)
+    f = lr_factor(TrainConfig(lr=1.0, lr_final=0.1, lr_warmup=10, lr_schedule="cosine", steps=110))
     assert f(0) == pytest.approx(0.1) and f(9) == pytest.approx(1.0)
     assert f(10) == pytest.approx(1.0) and f(60) == pytest.approx(0.55) and f(110) == pytest.approx(0.1)
-    g = _lr_lambda({"lr": 1.0, "lr_final": 0.01}, 100)
+    g = lr_factor(TrainConfig(lr=1.0, lr_final=0.01, steps=100))
     assert g(0) == 1.0 and g(50) == pytest.approx(0.1) and g(100) == pytest.approx(0.01)
 
 
@@ -102,7 +105,7 @@ def test_unrolled_loss_scores_the_models_own_steps_with_gradient_through_them(pl
     traj = ds.trajectory(0)
     world = torch.from_numpy(traj["world_pos"].astype(np.float64))
     t0s = [3, ds.steps[0] - 2]
-    builder = GraphBuilder([ds.topology(0)] * 2, [traj["mesh_pos"].astype(np.float64)] * 2, [0.12] * 2)
+    builder = GraphBuilder([ds.static_graph(0)] * 2)
     x = torch.cat([torch.from_numpy(ds.noisy_state(0, t0, seed)) for t0, seed in zip(t0s, (7, 8))])
     at = lambda offset: torch.cat([world[t0 + offset] for t0 in t0s])  # noqa: E731
     first = sim(builder.batch(x, at(1)))
@@ -128,8 +131,8 @@ def test_pushforward_inputs_are_the_models_own_step(plate_data):
     assert torch.equal(pushforward_batch(sim, ds, items, 0).x_mesh, plain.x_mesh)
     pushed = pushforward_batch(sim, ds, items, 1)
     traj = ds.trajectory(0)
-    world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
-    x3 = learned_step(sim, GraphBuilder([ds.topology(0)], [mesh_pos], [0.12]), *map(torch.from_numpy, world[2:4])).numpy()
+    world = traj["world_pos"].astype(np.float64)
+    x3 = learned_step(sim, GraphBuilder([ds.static_graph(0)]), *map(torch.from_numpy, world[2:4])).numpy()
     n0 = ds.topology(0).num_mesh
     # first sample: x^3 predicted from the true x^2; target corrects it to the true x^4
     np.testing.assert_allclose(pushed.target_mesh[:n0].numpy(), world[4] - x3, atol=1e-6)
@@ -143,7 +146,7 @@ def test_pushforward_inputs_are_the_models_own_step(plate_data):
 def test_overfits_two_trajectories(tmp_path):
     """Trained on two trajectories, the model rolls one of them out far below the rest predictor."""
     from sgunet.config import load_config
-    from sgunet.train.evaluate import evaluate_run
+    from sgunet.simulate.evaluate import evaluate_run
     from sgunet.train.loop import train
 
     data = tmp_path / "d"
@@ -159,7 +162,7 @@ def test_overfits_two_trajectories(tmp_path):
 
 def test_cosine_schedule_checkpoint_loads_weights_only(plate_data, tmp_path):
     from sgunet.config import load_config
-    from sgunet.train.checkpoint import load_checkpoint
+    from sgunet.simulate.checkpoint import load_checkpoint
     from sgunet.train.loop import train
 
     cfg = load_config("sgunet_deformable_plate", ["model.latent=16", "train.batch_size=2", "train.lr_warmup=2",
@@ -170,7 +173,7 @@ def test_cosine_schedule_checkpoint_loads_weights_only(plate_data, tmp_path):
 
 def test_batched_rollouts_equal_single_ones(plate_data, tmp_path):
     from sgunet.config import load_config
-    from sgunet.train.evaluate import evaluate_run
+    from sgunet.simulate.evaluate import evaluate_run
     from sgunet.train.loop import train
 
     cfg = load_config("sgunet_deformable_plate", ["model.latent=16", "train.batch_size=2", "train.valid_every=100"])
@@ -191,12 +194,13 @@ def test_rollout_engine_equals_the_step_by_step_host_path(plate_data, history):
     torch.manual_seed(1)
     sim = LearnedSimulator(small_cfg(ratios=[2], history=history))
     sim(ds[list(range(0, len(ds), 4))], accumulate=True)
-    trajs, topos = [ds.trajectory(k) for k in range(3)], [ds.topology(k) for k in range(3)]
-    trajs[1] = {**trajs[1], "world_pos": trajs[1]["world_pos"][:5]}
-    preds, _ = rollout_many(sim, trajs, topos, [0.12, 0.1, 0.12])
-    for traj, topo, radius, pred in zip(trajs, topos, [0.12, 0.1, 0.12], preds):
-        world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
-        builder, w = GraphBuilder([topo], [mesh_pos], [radius]), torch.from_numpy(world)
+    cases = [ds.case(k) for k in range(3)]
+    cases[1] = cases[1]._replace(trajectory={**cases[1].trajectory, "world_pos": cases[1].trajectory["world_pos"][:5]},
+                                 graph=StaticGraph(cases[1].graph.topology, cases[1].graph.rest, 0.1))
+    preds, _ = rollout_many(sim, cases)
+    for (traj, graph), pred in zip(cases, preds):
+        world = traj["world_pos"].astype(np.float64)
+        builder, w = GraphBuilder([graph]), torch.from_numpy(world)
         frames = [w[0]]
         for t in range(len(world) - 1):
             frames.append(learned_step(sim, builder, frames[-1], w[t + 1], frames[-2 if t else -1] if history else None))
@@ -262,8 +266,8 @@ def test_node_displacement_features_can_be_left_out(plate_data):
     batch = ds[[5, 30]]
     sim(batch, accumulate=True)
     inputs = sim._inputs(batch)
-    assert (inputs["x_mesh"][:, 4:6] == 0).all() and (inputs["x_elem"][:, 2:4] == 0).all()
-    assert (sim.normalizers.inputs(batch)["x_mesh"][:, 4:6] != 0).any()
+    assert (inputs.x_mesh[:, 4:6] == 0).all() and (inputs.x_elem[:, 2:4] == 0).all()
+    assert (sim.normalizers.inputs(batch).x_mesh[:, 4:6] != 0).any()
 
 
 def test_edge_strain_inputs_are_the_change_of_each_edge(plate_data):
@@ -278,7 +282,7 @@ def test_edge_strain_inputs_are_the_change_of_each_edge(plate_data):
     x, x0 = traj["world_pos"][t].astype(np.float64), traj["mesh_pos"].astype(np.float64)
     rel_t, rel_0 = x[mm[0]] - x[mm[1]], x0[mm[0]] - x0[mm[1]]
     expected = np.concatenate([rel_t - rel_0, (np.linalg.norm(rel_t, axis=1) - np.linalg.norm(rel_0, axis=1))[:, None]], 1)
-    raw = sim.normalizers.edges["mm"].inverse(sim._inputs(batch)["edge_attr"]["mm"])
+    raw = sim.normalizers.edges["mm"].inverse(sim._inputs(batch).edge_attr["mm"])
     assert raw.shape[1] == 3 * 2 + 3
     np.testing.assert_allclose(raw[:, 6:].numpy(), expected, atol=2e-6)
     assert np.abs(expected).max() > 1e-3  # the plate is deformed at this step
@@ -303,7 +307,7 @@ def test_edge_lookahead_inputs_are_each_edge_after_the_prescribed_step(plate_dat
     for name, pos_src, pos_tgt, index in (("contact", ahead_elem, ahead_elem, contact), ("mm", ahead, ahead, topo.mm)):
         rel = pos_src[index[0]] - pos_tgt[index[1]]
         expected = np.concatenate([rel, np.linalg.norm(rel, axis=1)[:, None]], 1)
-        raw = sim.normalizers.edges[name].inverse(sim._inputs(batch)["edge_attr"][name])
+        raw = sim.normalizers.edges[name].inverse(sim._inputs(batch).edge_attr[name])
         assert raw.shape[1] == 2 * 3 + 3
         np.testing.assert_allclose(raw[:, 6:].numpy(), expected, atol=2e-6)
     # the contact edges see the obstacle's step: their lookahead differs from x_ij^t
@@ -363,8 +367,8 @@ def test_history_simulator_rolls_out_with_its_own_previous_state(plate_data):
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True)
     sim(ds[[5, 30]], accumulate=True)
     traj, topo = ds.trajectory(0), ds.topology(0)
-    world, mesh_pos = traj["world_pos"].astype(np.float64), traj["mesh_pos"].astype(np.float64)
-    builder, w = GraphBuilder([topo], [mesh_pos], [0.12]), torch.from_numpy(world)
+    world = traj["world_pos"].astype(np.float64)
+    builder, w = GraphBuilder([ds.static_graph(0)]), torch.from_numpy(world)
     with pytest.raises(ValueError, match="previous states"):
         learned_step(sim, builder, w[3], w[4])
     x4 = learned_step(sim, builder, w[3], w[4], previous=w[2]).numpy()
@@ -373,6 +377,29 @@ def test_history_simulator_rolls_out_with_its_own_previous_state(plate_data):
     np.testing.assert_allclose((x4 - world[3])[normal], expected[normal], atol=1e-5)
     # a rollout feeds its own last two states back: the history columns are its own last step
     seen = []
-    pred, _ = rollout(None, traj, topo, 0.12, 4, predict_delta=lambda b: seen.append(b) or sim.predict_delta(b))
+    pred, _ = rollout(None, ds.case(0), 4, predict_delta=lambda b: seen.append(b) or sim.predict_delta(b))
     assert (seen[0].x_mesh[:, -2:] == 0).all()
     np.testing.assert_allclose(seen[3].x_mesh[:, -2:].numpy(), pred[3] - pred[2], atol=1e-6)
+
+
+def test_edge_strain_of_a_stretched_bar_and_a_rigid_motion():
+    """The shape score: a uniform stretch by 1.1 along x strains x-edges by 0.1, y-edges by 0 and the
+    diagonal by sqrt(1.1^2 + 1) / sqrt(2) - 1; a rotation plus a translation strains nothing."""
+    from sgunet.simulate.metrics import edge_strains, strain_scores
+
+    rest = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    edges = np.array([[0, 1, 2, 3, 0], [1, 2, 3, 0, 2]])
+    stretched = rest * [1.1, 1.0]
+    diagonal = np.sqrt(1.1 ** 2 + 1) / np.sqrt(2) - 1
+    np.testing.assert_allclose(edge_strains(stretched[None], rest, edges)[0], [0.1, 0, 0.1, 0, diagonal], atol=1e-12)
+    angle = 0.7
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    moved = rest @ rotation.T + [3.0, -2.0]
+    np.testing.assert_allclose(edge_strains(moved[None], rest, edges), 0.0, atol=1e-12)
+    truth = np.stack([rest, stretched, stretched])
+    rigid = np.stack([rest, moved, moved])  # keeps the rest shape: its strain error is the true strains' RMS
+    scores = strain_scores(rigid, truth, rest, edges)
+    expected = np.sqrt(np.mean(np.array([0.1, 0, 0.1, 0, diagonal]) ** 2))
+    assert scores["strain_rmse"] == pytest.approx(expected) and scores["true_strain_rms"] == pytest.approx(expected)
+    assert scores["strain_vs_true"] == pytest.approx(1.0)
+    assert strain_scores(truth, truth, rest, edges)["strain_rmse"] == pytest.approx(0.0, abs=1e-12)

@@ -37,9 +37,9 @@ def test_train_evaluate_render_export_finetune(plate_data, tmp_path, capsys):
     code, out, _ = run(["render", str(r), "--data", str(plate_data), "--reshuffle", "1", "--split", "test",
                         "--out", str(tmp_path / "shuffled")], capsys)
     assert code == 0 and (tmp_path / "shuffled.png").exists()
-    code, _, _ = run(["export", "--data", str(plate_data), "--split", "test", "--traj", "7",
-                      "--out", str(tmp_path / "x")], capsys)
-    assert "--traj 7 is outside split 'test' (2 trajectories)" in str(code)
+    code, _, err = run(["export", "--data", str(plate_data), "--split", "test", "--traj", "7",
+                        "--out", str(tmp_path / "x")], capsys)
+    assert code == 2 and "--traj 7 is outside split 'test' (2 trajectories)" in err
     code, out, _ = run(["finetune", "sgunet_deformable_plate", *FAST, "--pretrained", str(r / "last.pt"),
                         "--mapping", "first-n", "--data", str(plate_data), "--out", str(tmp_path / "ft"),
                         "--dry-run"], capsys)
@@ -62,7 +62,7 @@ def test_unknown_config_key_is_named():
         load_config("sgunet_deformable_plate", ["train.pushfoward=1"])
     with pytest.raises(ValueError, match=r"unknown config section 'trian'"):
         load_config("sgunet_deformable_plate", ["trian.steps=1"])
-    assert load_config("sgunet_deformable_plate", ["train.pushforward=1"])["train"]["pushforward"] == 1
+    assert load_config("sgunet_deformable_plate", ["train.pushforward=1"]).train.pushforward == 1
 
 
 @pytest.mark.parametrize("override,message", [
@@ -83,7 +83,7 @@ def test_config_values_are_typed(override, message):
         load_config("sgunet_deformable_plate", [override])
     for path in glob.glob(str(Path(__file__).resolve().parents[1] / "configs" / "*.yaml")):
         load_config(path)
-    assert load_config("sgunet_deformable_plate", ["data.contact_radius_h=null"])["data"]["contact_radius_h"] is None
+    assert load_config("sgunet_deformable_plate", ["data.contact_radius_h=null"]).data.contact_radius_h is None
     with pytest.raises(ValueError, match=r"'train\.lr' must be a number, got None"):
         load_config("sgunet_deformable_plate", ["train.lr=null"])
 
@@ -101,15 +101,20 @@ def test_overrides_may_follow_the_options(plate_data, tmp_path):
     assert summary["config"]["model"]["latent"] == 8 and summary["config"]["train"]["valid_every"] == 100
 
 
-@pytest.mark.slow
-def test_demo_end_to_end_small(tmp_path, monkeypatch):
-    from sgunet import demo
+def test_demo_end_to_end_small(tmp_path, monkeypatch, capsys):
+    """The demo on a few plates and steps: generation, fine-tuned and scratch arms, evaluation beside the
+    trivial predictors, pictures and report (the real demo's numbers: results/demo/report.md)."""
+    from sgunet.apps import demo
 
-    monkeypatch.setattr(demo, "DEMO_SPLITS", {"train": 4, "valid": 2, "test": 2})
-    report = demo.run_demo(tmp_path / "demo", steps=20, device="cpu")
+    monkeypatch.setattr(demo, "DEMO_SPLITS", {"train": 4, "valid": 1, "test": 2})
+    report = demo.run_demo(tmp_path / "demo", steps=6, device="cpu")
     text = report.read_text()
-    assert "sgunet_deformable_plate" in text and "mgn_deformable_plate" in text
-    assert (tmp_path / "demo" / "rollout_test0.png").exists() and (tmp_path / "demo" / "results.json").exists()
+    assert "fine-tuned from abcd-mini (Uniform)" in text and "from scratch" in text and "rigid follow" in text
+    for picture in ("rollout_test0.png", "validation_curves.png", "error_vs_step.png"):
+        assert (tmp_path / "demo" / picture).stat().st_size > 1000
+    results = json.loads((tmp_path / "demo" / "results.json").read_text())
+    assert {"fine-tuned", "scratch"} <= set(results["evaluation"]) and results["train"]["scratch"]["steps"] == 6
+    assert "Expected: about" in capsys.readouterr().out
 
 
 def test_every_option_says_what_it_is():

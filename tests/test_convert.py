@@ -12,29 +12,9 @@ from sgunet.data.formats import convert
 from sgunet.data.storage import DataError, TrajectoryStore
 from sgunet.mesh import signed_volumes
 
-from helpers import DEEPMIND_META, encode_example, write_tfrecord
+from helpers import DEEPMIND_META, deepmind_folder, deepmind_traj
 
-POS = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], np.float32)
 META = DEEPMIND_META
-
-
-def deepmind_traj(steps=3):
-    rng = np.random.default_rng(0)
-    return {"cells": np.array([[[1, 0, 2, 3], [1, 2, 3, 4]]], np.int32), "mesh_pos": POS[None],  # first cell negative
-            "node_type": np.array([[[0], [0], [3], [0], [1]]], np.int32),
-            "world_pos": (POS[None] + 0.01 * rng.standard_normal((steps, 5, 3))).astype(np.float32),
-            "stress": rng.random((steps, 5, 1)).astype(np.float32)}
-
-
-def deepmind_folder(root, meta=META, splits=("train", "valid", "test"), trajs=None):
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "meta.json").write_text(meta if isinstance(meta, str) else json.dumps(meta))
-    for s in splits:
-        records = [encode_example({k: np.ascontiguousarray(v).tobytes() for k, v in t.items()})
-                   for t in (trajs if trajs is not None else [deepmind_traj(), deepmind_traj()])]
-        write_tfrecord(root / f"{s}.tfrecord", records)
-    return root
-
 
 def ggns_traj(triangles=((0, 1, 2), (0, 2, 3))):
     grid = np.array([[0.0, 0], [1, 0], [1, 1], [0, 1]])

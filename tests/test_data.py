@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sgunet.data import formats
-from sgunet.train.dataset import TrajectoryDataset
+from sgunet.simulate.dataset import TrajectoryDataset
 from sgunet.data.export import export_trajectory
 from sgunet.data.generate import generate
 from sgunet.data.storage import DataError, TrajectoryStore

@@ -10,10 +10,10 @@ import pytest
 import torch
 
 from sgunet.config import load_config
-from sgunet.train.dataset import TrajectoryDataset
-from sgunet.train import device as device_module
-from sgunet.train.device import autocast, effective_precision, native_bf16, resolve_device
-from sgunet.train.evaluate import evaluate_run, load_run
+from sgunet.simulate.dataset import TrajectoryDataset
+from sgunet.simulate import device as device_module
+from sgunet.simulate.device import autocast, effective_precision, native_bf16, resolve_device
+from sgunet.simulate.evaluate import evaluate_run, load_run
 from sgunet.train.loop import train
 
 FAST = ["model.latent=16", "train.batch_size=4", "train.valid_every=20", "train.valid_trajectories=1",
@@ -47,7 +47,7 @@ def test_auto_precision_is_bf16_only_where_native(native, monkeypatch, caplog):
     assert effective_precision(cpu, "auto") == ("bf16" if native else "fp32")
     assert isinstance(autocast(cpu, "auto"), torch.autocast if native else contextlib.nullcontext)
     assert effective_precision(cpu, "fp32") == "fp32"
-    with caplog.at_level(logging.WARNING, logger="sgunet.train.device"):
+    with caplog.at_level(logging.WARNING, logger="sgunet.simulate.device"):
         assert effective_precision(cpu, "bf16") == effective_precision(cpu, "bf16") == "bf16"  # as asked
     warnings = [r.getMessage() for r in caplog.records if "no native bf16" in r.getMessage()]
     assert len(warnings) == (0 if native else 1), warnings  # once per device
@@ -69,7 +69,7 @@ def test_training_records_the_precision_that_ran(plate_data, tmp_path):
 
 
 def _fixed_loss(sim, data, c):
-    ds = TrajectoryDataset(data, "valid", c["model"]["ratios"], c["data"]["contact_radius"])
+    ds = TrajectoryDataset(data, "valid", c.model.pooling_ratios, c.data.contact_radius)
     batch = ds[list(range(0, len(ds), 3))]
     sim.precision = "fp32"
     with torch.no_grad():
@@ -82,7 +82,7 @@ def test_bf16_training_loss_within_a_few_percent_of_fp32(plate_data, tmp_path):
     for precision in ("fp32", "bf16"):
         train(c, plate_data, tmp_path / precision, steps=40, seed=1, progress=False, device="cpu", precision=precision)
         sim, cfg = load_run(tmp_path / precision, "last", device="cpu")
-        assert cfg["train"]["precision"] == precision and sim.precision == precision
+        assert cfg.train.precision == precision and sim.precision == precision
         losses[precision] = _fixed_loss(sim, plate_data, c)
     assert abs(losses["bf16"] - losses["fp32"]) <= 0.05 * losses["fp32"], losses
 
@@ -116,7 +116,7 @@ def test_cuda_bf16_forward_close_to_fp32(plate_data, tmp_path):
     sim, _ = load_run(tmp_path / "g", "last", device="cuda")
     fp32 = _fixed_loss(sim, plate_data, c)
     sim.precision = "bf16"
-    ds = TrajectoryDataset(plate_data, "valid", c["model"]["ratios"], c["data"]["contact_radius"])
+    ds = TrajectoryDataset(plate_data, "valid", c.model.pooling_ratios, c.data.contact_radius)
     with torch.no_grad():
         bf16 = float(sim(ds[list(range(0, len(ds), 3))].to(sim.device)))
     assert abs(bf16 - fp32) <= 0.05 * fp32
@@ -165,13 +165,15 @@ def test_cuda_graph_builder_equals_the_cpu_one(plate_data):
     import numpy as np
 
     from sgunet.graph.builder import GraphBuilder
+    from sgunet.graph.hetero import StaticGraph
 
     ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
     trajs, topos = [ds.trajectory(k) for k in range(2)], [ds.topology(k) for k in range(2)]
     mesh_pos = [t["mesh_pos"].astype(np.float64) for t in trajs]
     x, x_next = (torch.from_numpy(np.concatenate([t["world_pos"][s] for t in trajs]).astype(np.float64)) for s in (5, 6))
-    cpu = GraphBuilder(topos, mesh_pos, [0.12, 0.12], "cpu").batch(x, x_next)
-    gpu = GraphBuilder(topos, mesh_pos, [0.12, 0.12], "cuda").batch(x.cuda(), x_next.cuda()).to("cpu")
+    graphs = [StaticGraph(tp, mp, 0.12) for tp, mp in zip(topos, mesh_pos)]
+    cpu = GraphBuilder(graphs, "cpu").batch(x, x_next)
+    gpu = GraphBuilder(graphs, "cuda").batch(x.cuda(), x_next.cuda()).to("cpu")
     assert cpu.edge_sets["contact"].index.shape[1] > 0
     for name, es in cpu.edge_sets.items():
         assert torch.equal(gpu.edge_sets[name].index, es.index), name

@@ -2,7 +2,7 @@ import json
 
 import yaml
 
-from sgunet.experiment import run_experiment, run_list, summarize
+from sgunet.apps.experiment import run_experiment, run_list, summarize
 
 
 def _spec(tmp_path, plate_data, name, grid, pretrained=None):

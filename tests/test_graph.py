@@ -3,7 +3,9 @@ import pytest
 
 from helpers import two_tets, two_triangles
 from sgunet.graph.builder import build_batch
-from sgunet.graph.hetero import build_topology, contact_edges
+from sgunet.graph.contact import contact_edges
+from sgunet.graph import contact
+from sgunet.graph.hetero import StaticGraph, build_topology
 from sgunet.graph.records import EDGE_SETS
 from sgunet.mesh import MeshError
 
@@ -21,7 +23,7 @@ def test_two_triangles_every_edge_set_and_feature():
     assert _edge_set(topo.me) == {(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (3, 1)}
     x_t = pos + np.array([[0.0, 0], [0.1, 0], [0, 0], [0, 0]])
     x_next = x_t + np.array([[0.0, 0], [0.0, 0], [0.0, 0.2], [0.05, 0]])
-    s = build_batch([topo], [pos], [x_t], [x_next], [0.0])
+    s = build_batch([StaticGraph(topo, pos, 0.0)], [x_t], [x_next])
     # mesh node: one-hot(4) | x^t - x^0 | prescribed motion of kinematic nodes (types 1, 3)
     np.testing.assert_allclose(s.x_mesh[1], [0, 0, 0, 1, 0.1, 0, 0, 0])
     np.testing.assert_allclose(s.x_mesh[3], [0, 1, 0, 0, 0, 0, 0.05, 0])
@@ -47,7 +49,7 @@ def test_two_tets_edges_and_features():
     assert len(topo.mm.T) == 2 * 9  # 6 + 6 edges, 3 shared
     assert _edge_set(topo.ee) == {(0, 1), (1, 0)}  # share face (1, 2, 3)
     assert topo.me.shape == (2, 8)
-    s = build_batch([topo], [pos], [pos], [pos], [0.0])
+    s = build_batch([StaticGraph(topo, pos, 0.0)], [pos], [pos])
     assert s.x_mesh.shape == (5, 4 + 6) and s.x_elem.shape == (2, 5)
     assert all(es.features.shape[1] == 8 for es in s.edge_sets.values())
     np.testing.assert_allclose(s.edge_sets["ee"].features[0][3], np.linalg.norm(pos[cells[0]].mean(0) - pos[cells[1]].mean(0)),
@@ -90,8 +92,8 @@ def test_batch_of_graphs_gives_each_graph_its_own_prediction(plate_data):
     mixed the coarse edge latents of different graphs in every SguNet batch)."""
     import torch
 
-    from sgunet.train.dataset import TrajectoryDataset
-    from sgunet.train.simulator import LearnedSimulator
+    from sgunet.simulate.dataset import TrajectoryDataset
+    from sgunet.simulate.simulator import LearnedSimulator
 
     from helpers import small_cfg
 
@@ -112,24 +114,22 @@ def test_contact_edges_torch_match_the_kd_tree_search():
     in the same order; with blocks of a few rows too, and with no candidate pair at all."""
     import torch
 
-    from sgunet.graph import builder
-
     rng = np.random.default_rng(5)
     pos, body = rng.uniform(size=(400, 3)), rng.integers(0, 3, 400)
     expected = contact_edges(pos, body, radius=0.1)
     assert expected.shape[1] > 100
-    got = builder.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
+    got = contact.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
     np.testing.assert_array_equal(got.numpy(), expected)
-    block = builder.CONTACT_BLOCK
+    block = contact.CONTACT_BLOCK
     try:
-        builder.CONTACT_BLOCK = 50
-        got = builder.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
+        contact.CONTACT_BLOCK = 50
+        got = contact.contact_edges_torch(torch.from_numpy(pos), torch.from_numpy(body), 0.1)
     finally:
-        builder.CONTACT_BLOCK = block
+        contact.CONTACT_BLOCK = block
     np.testing.assert_array_equal(got.numpy(), expected)
     apart = np.concatenate([pos[:200], pos[200:] + 5.0])
     two = np.repeat([0, 1], 200)
-    assert builder.contact_edges_torch(torch.from_numpy(apart), torch.from_numpy(two), 0.1).shape == (2, 0)
+    assert contact.contact_edges_torch(torch.from_numpy(apart), torch.from_numpy(two), 0.1).shape == (2, 0)
 
 
 @pytest.mark.parametrize("history", [False, True])
@@ -142,18 +142,19 @@ def test_batch_of_graphs_is_each_graph_offset_and_pooled_as_algorithm_1(plate_da
 
     from sgunet.graph.builder import GraphBuilder
     from sgunet.graph.pooling import coarsen_edges
-    from sgunet.train.dataset import TrajectoryDataset
+    from sgunet.simulate.dataset import TrajectoryDataset
 
     ds = TrajectoryDataset(plate_data, "train", [2, 2], 0.12)
     trajs, topos = [ds.trajectory(k) for k in range(3)], [ds.topology(k) for k in range(3)]
     mesh_pos, radii = [t["mesh_pos"].astype(np.float64) for t in trajs], [0.12, 0.1, 0.12]
     t = 4
     x, x_next, x_prev = ([torch.from_numpy(tr["world_pos"][s].astype(np.float64)) for tr in trajs] for s in (t, t + 1, t - 1))
-    graph = GraphBuilder(topos, mesh_pos, radii, "cpu")
+    graphs = [StaticGraph(tp, mp, r) for tp, mp, r in zip(topos, mesh_pos, radii)]
+    graph = GraphBuilder(graphs, "cpu")
     graph.search_on_host = not history  # the device search (as on a GPU) on one of the two runs
     got = graph.batch(torch.cat(x), torch.cat(x_next), torch.cat(x_prev) if history else None)
-    alone = [GraphBuilder([tp], [mp], [r], "cpu").batch(a, b, c if history else None)
-             for tp, mp, r, a, b, c in zip(topos, mesh_pos, radii, x, x_next, x_prev)]
+    alone = [GraphBuilder([g], "cpu").batch(a, b, c if history else None)
+             for g, a, b, c in zip(graphs, x, x_next, x_prev)]
     assert got.num_graphs == 3 and all(a.edge_sets["contact"].index.shape[1] > 0 for a in alone)
     for field in ("x_mesh", "x_elem", "target_mesh", "target_elem", "mask_mesh", "mask_elem"):
         assert torch.equal(getattr(got, field), torch.cat([getattr(a, field) for a in alone])), field

@@ -9,7 +9,7 @@ def test_hetero_data_holds_every_node_and_edge_set(plate_data):
     from torch_geometric.loader import DataLoader
 
     from sgunet.graph.interop import to_hetero_data
-    from sgunet.train.dataset import TrajectoryDataset
+    from sgunet.simulate.dataset import TrajectoryDataset
 
     ds = TrajectoryDataset(plate_data, "train", [], 0.12)
     sample = ds[4]

@@ -1,14 +1,16 @@
-"""Dependencies flow one way: host_memory · mesh/parallel/config/atomic · fem · data · graph · models · transfer · train ·
-viz · apps (demo, experiment) · cli. Checked by walking every import of every module (also the
-imports inside functions), plus: fem knows no torch, models touch no files or solver."""
+"""Dependencies flow one way: host_memory · mesh/parallel/config/atomic · fem · data · graph · models · transfer ·
+simulate · train · viz · apps (demo, experiment) · cli. Checked by walking every import of every module
+(also the imports inside functions), plus: fem knows no torch, models touch no files or solver,
+transfer knows only models; every module stays short enough to read (350 lines, functions 60),
+and training and the models read config values from typed records, not dictionaries."""
 import ast
 from pathlib import Path
 
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "sgunet"
-LAYERS = [("host_memory",), ("mesh", "parallel", "config", "atomic"), ("fem",), ("data",), ("graph",), ("models",), ("transfer",), ("train",),
-          ("viz",), ("demo", "experiment"), ("cli",), ("__main__",)]
+LAYERS = [("host_memory",), ("mesh", "parallel", "config", "atomic"), ("fem",), ("data",), ("graph",), ("models",),
+          ("transfer",), ("simulate",), ("train",), ("viz",), ("apps",), ("cli",), ("__main__",)]
 LEVEL = {name: i for i, names in enumerate(LAYERS) for name in names}
 EXTRA = {"transfer": {"models"}}  # transfer knows only models (and the base layer)
 
@@ -83,3 +85,41 @@ def test_every_public_definition_has_a_docstring_and_annotations():
                     missing.append(f"{where}: incomplete annotations")
         visit(ast.parse(path.read_text()))
     assert not missing, "\n".join(missing)
+
+
+def test_modules_and_functions_stay_short():
+    too_long = []
+    for path in sorted(SRC.rglob("*.py")):
+        text = path.read_text()
+        if text.count("\n") > 350:
+            too_long.append(f"{path.relative_to(SRC)}: {text.count(chr(10))} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 60:
+                too_long.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name}: {node.end_lineno - node.lineno + 1} lines")
+    assert not too_long, "\n".join(too_long)
+
+
+def test_training_and_models_read_typed_config_records():
+    """No ``cfg["train"]["lr"]`` or ``tc.get("lr")`` in ``train/`` and ``models/``: a config key
+    appears there only as an attribute of a ``config`` record."""
+    from sgunet.config import SCHEMA
+
+    keys = {k for section in SCHEMA.values() if isinstance(section, dict) for k in section} | set(SCHEMA)
+
+    def config_like(node):  # cfg, model_cfg, tc, dc, config, cfg["train"], ...
+        while isinstance(node, ast.Subscript):
+            node = node.value
+        return isinstance(node, ast.Name) and (node.id in ("tc", "dc", "mc", "config") or "cfg" in node.id)
+
+    found = []
+    for path in sorted([*(SRC / "train").rglob("*.py"), *(SRC / "models").rglob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text())):
+            key = None
+            if isinstance(node, ast.Subscript) and isinstance(node.slice, ast.Constant) and config_like(node.value):
+                key = node.slice.value
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "get"
+                  and node.args and isinstance(node.args[0], ast.Constant) and config_like(node.func.value)):
+                key = node.args[0].value
+            if key in keys:
+                found.append(f"{path.relative_to(SRC)}:{node.lineno} reads {key!r} from a dictionary")
+    assert not found, "\n".join(found)

@@ -1,3 +1,4 @@
+import dataclasses
 import numpy as np
 import pytest
 import torch
@@ -5,9 +6,10 @@ import torch
 from helpers import small_cfg
 from sgunet.config import load_config
 from sgunet.graph.builder import build_batch
-from sgunet.graph.hetero import build_topology
+from sgunet.graph.hetero import StaticGraph, build_topology
+from sgunet.graph.records import ModelInputs
 from sgunet.models import build_model, parameter_count, receptive_field
-from sgunet.models.heterogeneous import feature_sizes
+from sgunet.graph.features import feature_sizes
 from sgunet.models.layers import GraphNetBlock
 
 
@@ -32,11 +34,11 @@ def graph_for(pos, cells, x_t, x_next, ratios, node_type=None, hierarchy=None):
 
 def batch_of(*graphs):
     """One batch of ``(topology, rest, x^t, x^{t+1})`` graphs, without contact edges."""
-    return build_batch(*([g[i] for g in graphs] for i in range(4)), [0.0] * len(graphs))
+    return build_batch([StaticGraph(g[0], g[1], 0.0) for g in graphs], [g[2] for g in graphs], [g[3] for g in graphs])
 
 
 def normalized_inputs(batch):
-    return {"x_mesh": batch.x_mesh, "x_elem": batch.x_elem, "edge_attr": {k: es.features for k, es in batch.edge_sets.items()}}
+    return ModelInputs(batch.x_mesh, batch.x_elem, {k: es.features for k, es in batch.edge_sets.items()})
 
 
 def test_graph_net_block_is_the_edge_mlp_on_the_concatenation():
@@ -106,9 +108,9 @@ TABLE1 = {"mgn_abcd": 18, "mgn_deforming_plate": 17, "mgn_deformable_plate": 8,
 @pytest.mark.parametrize("name", sorted(TABLE1))
 def test_configs_reproduce_table1_receptive_fields(name):
     cfg = load_config(name)
-    assert receptive_field(cfg["model"]) == TABLE1[name] == cfg["paper"]["table1_receptive_field"]
-    count = parameter_count(build_model(cfg["model"]))
-    assert abs(count - cfg["paper"]["table1_parameters"]) / cfg["paper"]["table1_parameters"] < 0.12
+    assert receptive_field(cfg.model) == TABLE1[name] == cfg.paper.table1_receptive_field
+    count = parameter_count(build_model(cfg.model))
+    assert abs(count - cfg.paper.table1_parameters) / cfg.paper.table1_parameters < 0.12
 
 
 def test_feature_sizes_match_graph():
@@ -130,19 +132,18 @@ def test_table1_2d_rows_train_with_one_recipe():
     chosen on each model's own validation: results/accuracy, rows n1e3 and mgnn1e3), so Table 1
     compares the models, not their recipes."""
     sgunet, mgn = load_config("sgunet_deformable_plate"), load_config("mgn_deformable_plate")
-    assert sgunet["data"] == mgn["data"] and sgunet["data"]["noise_std"] == 0.001
-    assert sgunet["train"] == mgn["train"]
-    assert sgunet["model"]["node_displacement"] == mgn["model"]["node_displacement"] is False
+    assert sgunet.data == mgn.data and sgunet.data.noise_std == 0.001
+    assert sgunet.train == mgn.train
+    assert sgunet.model.node_displacement == mgn.model.node_displacement is False
 
 
 def test_pool8_config_differs_from_its_table1_row_only_in_pooling_ratio():
     """``sgunet_deformable_plate_pool8`` is the Table 1 2D row with ratio 8 (same weights); the
     recipe, input noise 0.001 included (results/accuracy, rows r8n1e3 and n1e3), is the same."""
     row, pool8 = load_config("sgunet_deformable_plate"), load_config("sgunet_deformable_plate_pool8")
-    assert {k: v for k, v in pool8["model"].items() if k != "ratios"} == \
-        {k: v for k, v in row["model"].items() if k != "ratios"}
-    assert pool8["model"]["ratios"] == [8] and row["model"]["ratios"] == [2]
-    assert pool8["data"] == row["data"] and row["data"]["noise_std"] == 0.001
-    assert all(pool8[s] == row[s] for s in ("train", "transfer"))
-    assert parameter_count(build_model(pool8["model"])) == parameter_count(build_model(row["model"]))
-    assert receptive_field(pool8["model"]) == 27
+    assert dataclasses.replace(pool8.model, ratios=()) == dataclasses.replace(row.model, ratios=())
+    assert pool8.model.ratios == (8,) and row.model.ratios == (2,)
+    assert pool8.data == row.data and row.data.noise_std == 0.001
+    assert pool8.train == row.train and pool8.transfer == row.transfer
+    assert parameter_count(build_model(pool8.model)) == parameter_count(build_model(row.model))
+    assert receptive_field(pool8.model) == 27

@@ -22,7 +22,8 @@ RECIPE = ["model.latent=16", "train.batch_size=4", "train.valid_every=25", "trai
 
 
 def _losses(plate_data, out, name):
-    from sgunet.train.loop import logged_losses, train
+    from sgunet.train.loop import train
+    from sgunet.train.runlog import logged_losses
 
     summary = train(load_config(name, RECIPE), plate_data, out, steps=50, seed=7, progress=False, device="cpu")
     return {"losses": [loss for _, loss in logged_losses(out / "log.csv")],
@@ -47,7 +48,7 @@ def test_fixed_seed_run_gives_the_reference_losses(plate_data, tmp_path, name):
 
 
 def test_checkpoint_of_an_earlier_version_loads_and_predicts_the_same(plate_data):
-    from sgunet.train.evaluate import evaluate_run
+    from sgunet.simulate.evaluate import evaluate_run
 
     result = evaluate_run(CHECKPOINT, plate_data, "test", items=[("test", 0)], keep_predictions=True, device="cpu")
     prediction = result["per_trajectory"][0]["prediction"]

@@ -8,13 +8,13 @@ import pytest
 import torch
 
 from sgunet.config import load_config
-from sgunet.train.dataset import TrajectoryDataset
-from sgunet.train.checkpoint import CheckpointError, check_compatible, load_checkpoint
-from sgunet.train.evaluate import evaluate_run, load_run
+from sgunet.simulate.dataset import TrajectoryDataset
+from sgunet.simulate.checkpoint import CheckpointError, check_compatible, load_checkpoint
+from sgunet.simulate.evaluate import evaluate_run, load_run
 from sgunet.train.loop import WeightAverage, train
-from sgunet.train.rollout import rollout, scored_nodes
-from sgunet.train.metrics import rollout_rmse
-from sgunet.train.simulator import LearnedSimulator
+from sgunet.simulate.rollout import rollout, scored_nodes
+from sgunet.simulate.metrics import rollout_rmse
+from sgunet.simulate.simulator import LearnedSimulator
 
 FAST = ["model.latent=16", "train.batch_size=4", "train.valid_every=10", "train.valid_trajectories=1",
         "train.log_every=5", "train.checkpoint_every=5", "train.lr=1e-3", "train.lr_final=1e-4"]
@@ -25,7 +25,7 @@ def cfg(name="sgunet_deformable_plate", extra=()):
 
 
 def fixed_batch(data, c):
-    ds = TrajectoryDataset(data, "train", c["model"].get("ratios", []), c["data"]["contact_radius"])
+    ds = TrajectoryDataset(data, "train", c.model.pooling_ratios, c.data.contact_radius)
     return ds[list(range(0, len(ds), 7))]
 
 
@@ -35,7 +35,7 @@ def test_training_lowers_the_loss(plate_data, tmp_path, name):
     summary = train(c, plate_data, tmp_path / "run", steps=40, progress=False)
     sim, _ = load_run(tmp_path / "run", "last")
     torch.manual_seed(0)
-    fresh = LearnedSimulator(c["model"])
+    fresh = LearnedSimulator(c.model)
     fresh.normalizers.load_state_dict(sim.normalizers.state_dict())
     batch = fixed_batch(plate_data, c)
     with torch.no_grad():
@@ -122,7 +122,7 @@ def test_true_delta_gives_zero_rmse(plate_data):
         t = next(steps)
         return torch.from_numpy(world[t + 1] - world[t])
 
-    pred, _ = rollout(LearnedSimulator(cfg()["model"]), traj, topo, 0.12, predict_delta=oracle)
+    pred, _ = rollout(LearnedSimulator(cfg().model), ds.case(0), predict_delta=oracle)
     scores = rollout_rmse(pred, world, scored_nodes(topo))
     assert scores["rmse_all"] < 1e-12 and scores["rmse_1"] < 1e-12
 
@@ -138,10 +138,10 @@ def test_evaluate_reports_mean_std(plate_data, tmp_path):
 def test_checkpoint_of_other_architecture_names_tensors(plate_data, tmp_path):
     train(cfg(), plate_data, tmp_path / "r", steps=5, progress=False)
     state = load_checkpoint(tmp_path / "r" / "last.pt")
-    other = LearnedSimulator(cfg("mgn_deformable_plate")["model"])
+    other = LearnedSimulator(cfg("mgn_deformable_plate").model)
     with pytest.raises(CheckpointError, match="missing tensors .*processor.blocks"):
         check_compatible(other, state["model"], "last.pt")
-    wider = LearnedSimulator(load_config("sgunet_deformable_plate", ["model.latent=32"])["model"])
+    wider = LearnedSimulator(load_config("sgunet_deformable_plate", ["model.latent=32"]).model)
     with pytest.raises(CheckpointError, match=r"checkpoint \(16"):
         check_compatible(wider, state["model"], "last.pt")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
@@ -198,10 +198,12 @@ class _FakeTime:
 
 
 def test_time_budget_ends_the_run_and_the_lr_schedule_with_it(plate_data, tmp_path, monkeypatch):
-    import sgunet.train.loop as loop
+    import sgunet.train.optim as optim
+    import sgunet.train.runlog as runlog
 
     clock = _FakeTime()
-    monkeypatch.setattr(loop, "time", clock)
+    monkeypatch.setattr(optim, "time", clock)
+    monkeypatch.setattr(runlog, "time", clock)
     c = cfg(extra=["train.minutes=0.5", "train.lr_schedule=cosine", "train.lr_warmup=0"])
     summary = train(c, plate_data, tmp_path / "run", steps=1000, progress=False)
     assert summary["stopped_by"] == "minutes" and 5 < summary["steps"] < 1000
@@ -209,26 +211,27 @@ def test_time_budget_ends_the_run_and_the_lr_schedule_with_it(plate_data, tmp_pa
     last = load_checkpoint(tmp_path / "run" / "last.pt")
     assert last["step"] == summary["steps"] and summary["history"][-1]["step"] == summary["steps"]
     # the schedule's progress is the share of the budget spent: at the end, lr_final (cosine)
-    assert last["scheduler"]["_last_lr"][0] == pytest.approx(c["train"]["lr_final"], rel=0.05)
+    assert last["scheduler"]["_last_lr"][0] == pytest.approx(c.train.lr_final, rel=0.05)
     # resuming a run whose budget is spent trains no further
     again = train(c, plate_data, tmp_path / "run", steps=1000, resume=True, progress=False)
     assert again["steps"] == summary["steps"]
 
 
 def test_lr_schedule_follows_the_budget_when_it_is_further_along():
-    from sgunet.train.loop import _lr_lambda
+    from sgunet.config import TrainConfig
+    from sgunet.train.optim import lr_factor
 
     class Half:
         def fraction(self):
             return 0.5
 
-    tc = {"lr": 1e-3, "lr_final": 1e-5, "lr_schedule": "cosine"}
-    by_steps, by_time = _lr_lambda(tc, 100), _lr_lambda(tc, 100, Half())
+    tc = TrainConfig(lr=1e-3, lr_final=1e-5, lr_schedule="cosine", steps=100)
+    by_steps, by_time = lr_factor(tc), lr_factor(tc, Half())
     assert by_time(10) == pytest.approx(by_steps(50)) and by_time(80) == pytest.approx(by_steps(80))
 
 
 def test_a_time_budget_must_be_positive():
-    from sgunet.train.loop import TrainingClock
+    from sgunet.train.optim import TrainingClock
 
     with pytest.raises(ValueError, match="train.minutes"):
         TrainingClock(0)
@@ -237,10 +240,9 @@ def test_a_time_budget_must_be_positive():
 def test_loader_workers_give_the_same_training(plate_data, tmp_path):
     """Batches built ahead by worker processes (``train.loader_workers``) are the batches this
     process builds: the same losses, step for step, and the same weights."""
-    c = cfg()
-    c["train"] = {**c["train"], "log_every": 1}
+    c = cfg().with_train(log_every=1)
     train(c, plate_data, tmp_path / "here", steps=6, seed=4, progress=False)
-    c["train"]["loader_workers"] = 2
+    c = c.with_train(loader_workers=2)
     train(c, plate_data, tmp_path / "workers", steps=6, seed=4, progress=False)
     here, ahead = (torch.load(tmp_path / r / "last.pt", weights_only=True)["model"] for r in ("here", "workers"))
     assert all(torch.equal(here[k], ahead[k]) for k in here)
@@ -251,12 +253,12 @@ def test_loader_workers_give_the_same_training(plate_data, tmp_path):
 
 def test_batched_validation_equals_one_at_a_time(plate_data):
     """``train.valid_batch``: rolling the validation trajectories out together gives their RMSE."""
-    from sgunet.train.loop import validate
+    from sgunet.simulate.evaluate import validation_scores as validate
 
     c = cfg()
-    ds = TrajectoryDataset(plate_data, "valid", c["model"]["ratios"], c["data"]["contact_radius"], allow_discontinuous=True)
+    ds = TrajectoryDataset(plate_data, "valid", c.model.pooling_ratios, c.data.contact_radius, allow_discontinuous=True)
     torch.manual_seed(0)
-    sim = LearnedSimulator(c["model"])
+    sim = LearnedSimulator(c.model)
     sim(fixed_batch(plate_data, c), accumulate=True)
     assert len(ds.items) == 2
     together, alone = validate(sim, ds, 2, batch=2), validate(sim, ds, 2)
@@ -267,7 +269,7 @@ def test_batched_validation_equals_one_at_a_time(plate_data):
     first = []
     for k in range(2):
         traj, topo = ds.trajectory(k), ds.topology(k)
-        pred, _ = rollout(sim, traj, topo, ds.radius(k), num_steps=1)
+        pred, _ = rollout(sim, ds.case(k), num_steps=1)
         scored = scored_nodes(topo)
         first.append(np.sqrt(((pred[1, scored] - traj["world_pos"][1, scored]) ** 2).mean()))
     assert alone["rmse_1"] == pytest.approx(np.mean(first), rel=1e-6)
@@ -291,21 +293,21 @@ def test_warm_start_and_resume_begin_from_the_checkpoint_and_refuse_another_mode
     train(c, plate_data, tmp_path / "a", steps=5, progress=False)
     ckpt = load_checkpoint(tmp_path / "a" / "last.pt")
     summary = train(c, plate_data, tmp_path / "b", steps=5, progress=False,
-                    prepare=make_warm_start(tmp_path / "a" / "last.pt", c["model"]))
+                    prepare=make_warm_start(tmp_path / "a" / "last.pt", c.model))
     assert summary["warm_start"] == {"checkpoint": str(tmp_path / "a" / "last.pt"), "step": 5}
     # the normalisers came with the weights and kept accumulating: 5 more batches, not 5 from zero
     after = load_checkpoint(tmp_path / "b" / "last.pt")["model"]
     assert after["normalizers.mesh.num_accumulations"] == ckpt["model"]["normalizers.mesh.num_accumulations"] + 5
     # a warm start's first prediction is the checkpoint's
-    warm = LearnedSimulator(c["model"])
-    make_warm_start(tmp_path / "a" / "last.pt", c["model"])(warm)
-    trained = LearnedSimulator(c["model"])
+    warm = LearnedSimulator(c.model)
+    make_warm_start(tmp_path / "a" / "last.pt", c.model)(warm)
+    trained = LearnedSimulator(c.model)
     trained.load_state_dict(ckpt["model"])
     batch = fixed_batch(plate_data, c)
     with torch.no_grad():
         assert torch.equal(warm(batch), trained(batch))
     other = cfg(extra=["model.latent=8"])
     with pytest.raises(CheckpointError, match="model.latent 16 in the checkpoint, 8 here\\); a warm start"):
-        make_warm_start(tmp_path / "a" / "last.pt", other["model"])
+        make_warm_start(tmp_path / "a" / "last.pt", other.model)
     with pytest.raises(CheckpointError, match="model.latent 16 in the checkpoint, 8 here\\); resume it"):
         train(other, plate_data, tmp_path / "a", steps=10, resume=True, progress=False)

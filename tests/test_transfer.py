@@ -155,12 +155,13 @@ def test_finetune_from_checkpoint_runs_and_improves(plate_data, tmp_path):
 
 def test_shipped_abcd_mini_checkpoint_transfers_to_the_2d_plate():
     from sgunet.config import load_config
-    from sgunet.train.finetune import make_prepare, resolve_pretrained
-    from sgunet.train.simulator import LearnedSimulator
+    from sgunet.simulate.shipped import resolve_checkpoint as resolve_pretrained
+    from sgunet.train.finetune import make_prepare
+    from sgunet.simulate.simulator import LearnedSimulator
 
     path = resolve_pretrained("abcd-mini")
     assert path.stat().st_size < 10e6
-    sim = LearnedSimulator(load_config("sgunet_deformable_plate")["model"])
+    sim = LearnedSimulator(load_config("sgunet_deformable_plate").model)
     _, report = make_prepare("abcd-mini", "uniform")(sim)
     inits = [r["init"] for r in report["transfer"]["tensors"].values()]
     assert inits.count("mean") > 0 and inits.count("random") > 0

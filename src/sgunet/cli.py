@@ -1,18 +1,21 @@
-"""The ``sgunet`` command line: info, generate, export, convert, train, finetune, evaluate, render, demo."""
+"""The ``sgunet`` command line: it parses, checks what it can before any work, and dispatches to the
+library (info, models, generate, export, convert, train, finetune, evaluate, render, demo, experiment)."""
 from __future__ import annotations
 
 import argparse
 import json
 import logging
+import shutil
 import sys
 from pathlib import Path
 
 from .host_memory import keep_freed_host_memory
 
 log = logging.getLogger("sgunet")
+WORK_FILES = ("*.pt", "*.h5", "meta.json", "summary.json", "report.md")  # a new folder with these is kept
 
 
-def _setup_logging(out: Path | None = None, verbose: bool = False):
+def _setup_logging(out: Path | None = None, verbose: bool = False) -> None:
     handlers = [logging.StreamHandler(sys.stderr)]
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -21,70 +24,68 @@ def _setup_logging(out: Path | None = None, verbose: bool = False):
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
 
-# ------------------------------------------------------------------ info
+def _at_least_one(name: str, value: int | None) -> None:
+    if value is not None and value < 1:
+        raise ValueError(f"{name} must be at least 1, got {value}")
+
+
+def _data_folder(path: str) -> Path:
+    """``--data`` checked: an sgunet data set folder (its ``meta.json`` readable)."""
+    from .data.storage import TrajectoryStore
+
+    TrajectoryStore(path)  # raises one line naming the folder and what is wrong
+    return Path(path)
+
+
+# ------------------------------------------------------------------ info and shipped models
 def cmd_info(args: argparse.Namespace) -> int | None:
     """Print a config's parameter count, receptive field and message-passing steps (next to Table 1's)."""
     from .config import load_config
-    from .models import build_model, parameter_count, receptive_field
-    from .models.factory import message_passing_steps
+    from .models.factory import model_summary
 
-    cfg = load_config(args.config, args.override)
-    m = cfg["model"]
-    info = {"name": cfg.get("name"), "model": m["type"], "parameters": parameter_count(build_model(m)),
-            "receptive_field": receptive_field(m), "message_passing_steps": message_passing_steps(m),
-            "paper_parameters": cfg.get("paper", {}).get("table1_parameters"),
-            "paper_receptive_field": cfg.get("paper", {}).get("table1_receptive_field"),
-            "batch_size": cfg["train"]["batch_size"]}
+    info = model_summary(load_config(args.config, args.override))
+    print(json.dumps(info, indent=2) if args.json else "\n".join(f"{k:24s} {v}" for k, v in info.items()))
+
+
+def cmd_models(args: argparse.Namespace) -> int | None:
+    """List the shipped pre-trained checkpoints with their model cards' summaries."""
+    from .simulate.shipped import shipped_models
+
+    models = shipped_models()
     if args.json:
-        print(json.dumps(info, indent=2))
-    else:
-        for k, v in info.items():
-            print(f"{k:24s} {v}")
+        print(json.dumps(models, indent=2))
+        return
+    for m in models:
+        print(f"{m['name']:16s} {m['size_mb']:5.1f} MB  {m['summary']}\n{'':16s} card: {m['card']}")
 
 
 # ------------------------------------------------------------------ data
-def _parse_counts(args):
-    from .data.generate import default_split_counts
-
-    if args.split:
-        return {args.split: args.num}
-    return default_split_counts(args.scenario, args.num)
-
-
 def cmd_generate(args: argparse.Namespace) -> int | None:
     """Generate FEA trajectories of a scenario into a data set folder (resumable)."""
-    from .data.generate import generate
+    from .data.generate import check_request, default_split_counts, generate
 
-    out = Path(args.out)
-    _setup_logging(out)
-    counts = _parse_counts(args)
-    options = json.loads(args.options) if args.options else {}
-    summary = generate(args.scenario, out, counts, seed=args.seed, workers=args.workers, backend=args.backend,
+    for name in ("num", "workers", "steps"):
+        _at_least_one(f"--{name}", getattr(args, name))
+    try:
+        options = json.loads(args.options) if args.options else {}
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--options: not valid JSON ({exc})") from exc
+    counts = {args.split: args.num} if args.split else default_split_counts(args.scenario, args.num)
+    check_request(args.scenario, args.out, options, args.steps)
+    _setup_logging(Path(args.out))
+    summary = generate(args.scenario, args.out, counts, seed=args.seed, workers=args.workers, backend=args.backend,
                        steps=args.steps, options=options, ray_address=args.ray_address)
     print(json.dumps(summary, indent=2))
     return 0 if summary["failed"] == 0 else 1
 
 
-def _stored_position(args) -> tuple[str, int]:
-    """(stored split, position) of trajectory ``--traj`` of ``--split``, as reshuffled for ``--reshuffle``."""
-    from .data.splits import reshuffled_splits
-    from .data.storage import TrajectoryStore
-
-    splits = reshuffled_splits(TrajectoryStore(args.data), args.reshuffle)
-    if args.split not in splits:
-        raise SystemExit(f"{args.data}: no split '{args.split}' (it has {', '.join(splits)})")
-    split = splits[args.split]
-    if not 0 <= args.traj < len(split):
-        raise SystemExit(f"{args.data}: --traj {args.traj} is outside split '{args.split}' ({len(split)} trajectories)")
-    return split[args.traj]
-
-
 def cmd_export(args: argparse.Namespace) -> int | None:
     """Write one stored trajectory as XDMF or VTK for ParaView."""
     from .data.export import export_trajectory
+    from .data.splits import stored_position
     from .data.storage import TrajectoryStore
 
-    traj = TrajectoryStore(args.data).load(*_stored_position(args))
+    traj = TrajectoryStore(args.data).load(*stored_position(args.data, args.split, args.traj, args.reshuffle))
     for p in export_trajectory(traj, args.out, args.format):
         print(p)
 
@@ -97,14 +98,15 @@ def cmd_convert(args: argparse.Namespace) -> int | None:
 
 
 # ------------------------------------------------------------------ training
-def _train_config(args) -> dict:
-    """The run's config: CONFIG with the command line's overrides (and ``--minutes``)."""
-    from .config import load_config
+def _run_config(args: argparse.Namespace):
+    """The run's config, checked against ``--data`` and the command line before anything is written."""
+    from .train.loop import checked_config
 
-    return load_config(args.config, args.override + ([f"train.minutes={args.minutes}"] if args.minutes else []))
+    overrides = args.override + ([f"train.minutes={args.minutes}"] if args.minutes is not None else [])
+    return checked_config(args.config, overrides, _data_folder(args.data), args.steps, args.fraction)
 
 
-def _train_common(args, cfg: dict, prepare=None):
+def _train_common(args: argparse.Namespace, cfg, prepare=None) -> dict:
     from .train.loop import train
 
     out = Path(args.out)
@@ -117,29 +119,25 @@ def _train_common(args, cfg: dict, prepare=None):
 
 def cmd_train(args: argparse.Namespace) -> int | None:
     """Train a model from scratch, or from a checkpoint's weights (``--init``), on a data set."""
-    cfg, prepare = _train_config(args), None
-    if args.init:
-        from .train.finetune import make_warm_start
+    from .train.finetune import make_warm_start
 
-        prepare = make_warm_start(args.init, cfg["model"])
-    _train_common(args, cfg, prepare)
-    return 0
+    cfg = _run_config(args)
+    _train_common(args, cfg, make_warm_start(args.init, cfg.model) if args.init else None)
 
 
 def cmd_finetune(args: argparse.Namespace) -> int | None:
     """Train a model initialised from a pre-trained checkpoint (transfer mapping, optional L2-SP)."""
+    from .simulate.simulator import LearnedSimulator
     from .train.finetune import make_prepare
     from .transfer.mapping import format_report
 
-    cfg = _train_config(args)
-    mapping = args.mapping or cfg.get("transfer", {}).get("mapping", "uniform")
-    l2sp = args.l2sp if args.l2sp is not None else cfg.get("transfer", {}).get("l2sp", 0.0)
-    prepare = make_prepare(args.pretrained, mapping, l2sp, args.keep_io or cfg.get("transfer", {}).get("keep_io", False))
+    cfg = _run_config(args)
+    l2sp = args.l2sp if args.l2sp is not None else cfg.transfer.l2sp
+    if l2sp < 0:
+        raise ValueError(f"--l2sp must not be negative, got {l2sp}")
+    prepare = make_prepare(args.pretrained, args.mapping or cfg.transfer.mapping, l2sp, args.keep_io or cfg.transfer.keep_io)
     if args.dry_run:
-        from .train.simulator import LearnedSimulator
-
-        _, report = prepare(LearnedSimulator(cfg["model"]))
-        print(format_report(report["transfer"]["tensors"]))
+        print(format_report(prepare(LearnedSimulator(cfg.model))[1]["transfer"]["tensors"]))
         return
     summary = _train_common(args, cfg, prepare)
     (Path(args.out) / "transfer_report.txt").write_text(format_report(summary["transfer"]["tensors"]) + "\n")
@@ -147,62 +145,37 @@ def cmd_finetune(args: argparse.Namespace) -> int | None:
 
 # ------------------------------------------------------------------ evaluation
 def cmd_evaluate(args: argparse.Namespace) -> int | None:
-    """Roll a run's checkpoint out on a split and report the RMSE next to the trivial predictors."""
-    from .train.evaluate import evaluate_run
+    """Roll a model out on a split and report the RMSE next to the trivial predictors."""
+    from .simulate.evaluate import evaluate_run
+    from .simulate.metrics import shown
 
-    result = evaluate_run(args.run, args.data, args.split, args.checkpoint, args.steps, args.limit,
+    for name in ("steps", "limit", "batch"):
+        _at_least_one(f"--{name}", getattr(args, name))
+    result = evaluate_run(args.run, _data_folder(args.data), args.split, args.checkpoint, args.steps, args.limit,
                           device=args.device, precision=args.precision, batch=args.batch, compile=args.compile)
-    Path(args.run, f"eval_{args.split}.json").write_text(json.dumps(result, indent=2))
+    out = Path(args.out) if args.out else (Path(args.run) / f"eval_{args.split}.json" if Path(args.run).is_dir() else None)
+    if out is not None:
+        out.write_text(json.dumps(result, indent=2))
     if args.json:
         print(json.dumps(result, indent=2))
         return
     for k, v in result["summary"].items():
-        print(f"{k:20s} {v['mean']:.6g} ± {v['std']:.2g}  (n={v['n']})")
+        print(f"{k:20s} {shown(v['mean'], '.6g')} ± {shown(v['std'], '.2g')}  (n={v['n']})")
 
 
 def cmd_render(args: argparse.Namespace) -> int | None:
     """Pictures of rollouts against the ground truth, and the error against rollout step."""
-    import numpy as np
+    from .data.splits import stored_position
+    from .viz.rollouts import render_rollouts
 
-    from .data.export import export_trajectory
-    from .data.storage import TrajectoryStore
-    from .mesh import OBSTACLE
-    from .train.evaluate import evaluate_run
-    from .train.metrics import step_errors, trivial_predictions
-    from .viz.render import animate, compare_frames, validation_curves
-
-    item = _stored_position(args)
-    truth_rows, preds, curves = None, {}, {}
-    for run in args.run:
-        res = evaluate_run(run, args.data, args.split, items=[item], keep_predictions=True, device=args.device,
-                           precision=args.precision, compile=args.compile)
-        record = res["per_trajectory"][0]
-        preds[Path(run).name] = record.pop("prediction")
-        curves[Path(run).name] = list(enumerate(record["rmse_per_step"], start=1))
-    truth_rows = TrajectoryStore(args.data).load(*item)
-    truth = truth_rows["world_pos"].astype(float)
-    scored = truth_rows["node_type"] != OBSTACLE
-    for name, pred in trivial_predictions(truth_rows).items():
-        curves[f"{name} (trivial)"] = list(enumerate(np.sqrt(step_errors(pred, truth, scored)), start=1))
-    rows = {**preds, "ground truth": truth_rows["world_pos"].astype(float)}
-    last = len(truth_rows["world_pos"]) - 1
-    steps = args.steps or sorted({last // 2, last})
-    out = Path(args.out)
-    print(compare_frames(rows, truth_rows["cells"], truth_rows["mesh_pos"], steps, out.with_suffix(".png")))
-    print(validation_curves(curves, out.with_name(out.stem + "_error.png"), title="RMSE against rollout step",
-                            xlabel="rollout step", ylabel="RMSE at that step"))
-    if args.gif:
-        print(animate(rows, truth_rows["cells"], truth_rows["mesh_pos"], out.with_suffix(".gif"),
-                      stride=max(1, last // 40)))
-    if args.vtk:
-        first = next(iter(preds.values()))
-        export_trajectory({**truth_rows, "world_pos": first}, out.with_suffix(".xdmf"),
-                          extra_point_data={"error": first - truth_rows["world_pos"]})
+    for p in render_rollouts(args.run, _data_folder(args.data), stored_position(args.data, args.split, args.traj, args.reshuffle), args.out, args.steps,
+                             args.gif, args.vtk, device=args.device, precision=args.precision, compile=args.compile):
+        print(p)
 
 
 def cmd_experiment(args: argparse.Namespace) -> int | None:
     """Run (or resume) an experiment grid, then write its table and plots."""
-    from .experiment import load_spec, run_experiment, summarize
+    from .apps.experiment import load_spec, run_experiment, summarize
 
     spec = load_spec(args.spec)
     _setup_logging(Path(spec["out"]))
@@ -214,24 +187,30 @@ def cmd_experiment(args: argparse.Namespace) -> int | None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int | None:
-    """The README's main job: generate 2D plates, train SguNet and MGN, evaluate and render."""
-    from .demo import run_demo
+    """The README's main job: fine-tune the shipped model and train from scratch on fresh 2D plates."""
+    from .apps.demo import run_demo
 
-    run_demo(Path(args.out), device=args.device)
+    _at_least_one("--steps", args.steps)
+    run_demo(Path(args.out), steps=args.steps, device=args.device)
 
 
 # ------------------------------------------------------------------ parser
-def build_parser() -> argparse.ArgumentParser:
-    """The ``sgunet`` command line: one sub-command per task."""
-    p = argparse.ArgumentParser(prog="sgunet", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+def _engine(s: argparse.ArgumentParser, precision: bool = True, compile: bool = False) -> None:
+    s.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda or cuda:K")
+    if precision:
+        s.add_argument("--precision", choices=["fp32", "bf16", "auto"], help="auto: bf16 where the device has it")
+    if compile:
+        s.add_argument("--compile", action="store_true", help="torch.compile the model (slow first step)")
 
-    s = sub.add_parser("info", help="parameter count and mesh receptive field of a config")
-    s.add_argument("config", help="config name (configs/*.yaml) or path")
-    s.add_argument("--json", action="store_true", help="print JSON instead of text")
-    s.add_argument("override", nargs="*", help="section.key=value")
-    s.set_defaults(fn=cmd_info)
 
+def _trajectory_choice(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--data", required=True, help="data set folder")
+    s.add_argument("--split", default="test", help="train, valid or test")
+    s.add_argument("--traj", type=int, default=0, help="position in the split")
+    s.add_argument("--reshuffle", type=int, default=0, help="the splits as reshuffled for this experiment seed")
+
+
+def _data_parsers(sub) -> None:
     s = sub.add_parser("generate", help="generate an FEA data set")
     s.add_argument("scenario", choices=["deformable_plate", "deforming_plate", "abcd"])
     s.add_argument("--out", required=True, help="data set folder (resumed if it exists)")
@@ -239,30 +218,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--split", help="put all --num trajectories in this split")
     s.add_argument("--seed", type=int, default=0, help="seed of the data set (trajectory seeds derive from it)")
     s.add_argument("--workers", type=int, default=1, help="processes solving trajectories at once")
-    s.add_argument("--backend", choices=["local", "ray"], default="local",
-                   help="spread the solves over local processes or a Ray cluster")
+    s.add_argument("--backend", choices=["local", "ray"], default="local", help="local processes or a Ray cluster")
     s.add_argument("--ray-address", help="address of a running Ray cluster (default: start a local one)")
     s.add_argument("--steps", type=int, help="load steps per trajectory (default: the scenario's)")
     s.add_argument("--options", help='JSON of extra scenario arguments, e.g. \'{"pool_size": 40}\'')
     s.set_defaults(fn=cmd_generate)
-
     s = sub.add_parser("export", help="write a trajectory as XDMF or VTK for ParaView")
-    s.add_argument("--data", required=True, help="data set folder")
-    s.add_argument("--split", default="train", help="train, valid or test")
-    s.add_argument("--traj", type=int, default=0, help="position in the split")
-    s.add_argument("--reshuffle", type=int, default=0,
-                   help="use the splits as reshuffled for this experiment seed (0: the stored splits)")
+    _trajectory_choice(s)
     s.add_argument("--format", choices=["xdmf", "vtk"], default="xdmf")
     s.add_argument("--out", required=True, help="output file or folder")
-    s.set_defaults(fn=cmd_export)
-
+    s.set_defaults(fn=cmd_export, split="train")
     s = sub.add_parser("convert", help="convert a DeepMind (tfrecord) or GGNS (pickle) data set to HDF5")
     s.add_argument("source", help="DeepMind data set folder (meta.json + *.tfrecord) or GGNS pickle folder")
     s.add_argument("--format", choices=["deepmind", "ggns"], required=True)
     s.add_argument("--out", required=True, help="HDF5 data set folder to write")
-    s.add_argument("--overwrite", action="store_true", help="replace a non-empty --out (only once all converted)")
+    s.add_argument("--overwrite", action="store_true", help="replace a non-empty --out once all converted")
     s.set_defaults(fn=cmd_convert)
 
+
+def _training_parsers(sub) -> None:
     for name, fn in (("train", cmd_train), ("finetune", cmd_finetune)):
         s = sub.add_parser(name, help=f"{name} a model")
         s.add_argument("config", help="config name (configs/*.yaml) or path")
@@ -272,80 +246,85 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--steps", type=int, help="training steps (default: the config's train.steps)")
         s.add_argument("--seed", type=int, help="default: the config's train.seed")
         s.add_argument("--fraction", type=int, default=1, help="keep 1/K of the training trajectories")
-        s.add_argument("--minutes", type=float,
-                       help="time budget: stop at --steps or after this much wall time, whichever comes first; "
-                            "the LR schedule ends with the budget (train.minutes)")
+        s.add_argument("--minutes", type=float, help="time budget (train.minutes): stop at --steps or after this long")
         s.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint")
         if name == "train":
-            s.add_argument("--init", metavar="CKPT",
-                           help="warm start: begin from this checkpoint's weights and normalisers (same model "
-                                "config), with this run's optimiser, LR schedule and steps")
-        if name == "finetune":
-            s.add_argument("--pretrained", required=True, help="checkpoint path or shipped name (abcd-mini)")
-            s.add_argument("--mapping", choices=["uniform", "first-n"],
-                           help="how blocks of the pre-trained model map to the new one (default: the config's)")
+            s.add_argument("--init", metavar="CKPT", help="warm start from a checkpoint of the same model config")
+        else:
+            s.add_argument("--pretrained", required=True, help="shipped name (sgunet models), .pt file or run folder")
+            s.add_argument("--mapping", choices=["uniform", "first-n"], help="block mapping (default: the config's)")
             s.add_argument("--l2sp", type=float, help="L2-SP weight towards the pre-trained weights (default: the config's)")
             s.add_argument("--keep-io", action="store_true", help="keep encoder/decoder MLPs when shapes match")
             s.add_argument("--dry-run", action="store_true", help="print the transfer report and stop")
-        _add_engine_options(s)
+        _engine(s)
         s.set_defaults(fn=fn)
 
-    s = sub.add_parser("evaluate", help="rollout RMSE of a run")
-    s.add_argument("run", help="run folder of sgunet train / finetune")
+
+def _evaluation_parsers(sub) -> None:
+    s = sub.add_parser("evaluate", help="rollout RMSE of a model next to the trivial predictors")
+    s.add_argument("run", help="run folder, .pt file or shipped name (sgunet models)")
     s.add_argument("--data", required=True, help="data set folder")
     s.add_argument("--split", default="test", help="train, valid or test")
-    s.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    s.add_argument("--checkpoint", default="best", choices=["best", "last"], help="which checkpoint of a run folder")
     s.add_argument("--steps", type=int, help="roll out only the first STEPS steps (default: whole trajectories)")
     s.add_argument("--limit", type=int, help="only the first LIMIT trajectories of the split")
     s.add_argument("--batch", type=int, default=1, help="trajectories rolled out together as one batch")
-    s.add_argument("--json", action="store_true",
-                   help="print the summary and per-trajectory scores (with the error at every step) as JSON")
-    _add_engine_options(s, compile=True)
+    s.add_argument("--out", help="write the JSON here (default: eval_SPLIT.json in a run folder)")
+    s.add_argument("--json", action="store_true", help="print the summary and per-trajectory scores as JSON")
+    _engine(s, compile=True)
     s.set_defaults(fn=cmd_evaluate)
-
     s = sub.add_parser("render", help="prediction vs ground truth pictures")
-    s.add_argument("run", nargs="+", help="run folders, one row of pictures each")
-    s.add_argument("--data", required=True, help="data set folder")
-    s.add_argument("--split", default="test", help="train, valid or test")
-    s.add_argument("--traj", type=int, default=0, help="position in the split")
-    s.add_argument("--reshuffle", type=int, default=0,
-                   help="use the splits as reshuffled for this experiment seed (0: the stored splits)")
+    s.add_argument("run", nargs="+", help="run folders, .pt files or shipped names, one row of pictures each")
+    _trajectory_choice(s)
     s.add_argument("--steps", type=int, nargs="*", help="rollout steps to draw (default: the middle and the last)")
     s.add_argument("--gif", action="store_true", help="also write OUT.gif, an animation of the rollout")
-    s.add_argument("--vtk", action="store_true", help="also write OUT.xdmf: the first run's rollout with its error, for ParaView")
+    s.add_argument("--vtk", action="store_true", help="also write OUT.xdmf (ParaView): the first rollout, its error")
     s.add_argument("--out", required=True, help="picture path without suffix: writes OUT.png and OUT_error.png")
-    _add_engine_options(s, compile=True)
+    _engine(s, compile=True)
     s.set_defaults(fn=cmd_render)
 
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sgunet`` command line: one sub-command per task."""
+    p = argparse.ArgumentParser(prog="sgunet", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("info", help="parameter count and mesh receptive field of a config")
+    s.add_argument("config", help="config name (configs/*.yaml) or path")
+    s.add_argument("--json", action="store_true", help="print JSON instead of text")
+    s.add_argument("override", nargs="*", help="section.key=value")
+    s.set_defaults(fn=cmd_info)
+    s = sub.add_parser("models", help="list the shipped pre-trained checkpoints")
+    s.add_argument("--json", action="store_true", help="print JSON instead of text")
+    s.set_defaults(fn=cmd_models)
+    _data_parsers(sub)
+    _training_parsers(sub)
+    _evaluation_parsers(sub)
     s = sub.add_parser("experiment", help="run (or resume) an experiment grid and write its table")
     s.add_argument("spec", help="experiment YAML (experiments/*.yaml)")
     s.add_argument("--jobs", type=int, default=2, help="runs at a time, one CPU thread each")
     s.add_argument("--only", help="run only the runs whose id contains this text")
     s.add_argument("--summary-only", action="store_true", help="only rebuild the table and plots")
-    _add_engine_options(s)
+    _engine(s)
     s.set_defaults(fn=cmd_experiment)
-
-    s = sub.add_parser("demo", help="small end-to-end run on generated 2D plates")
+    s = sub.add_parser("demo", help="fine-tune the shipped model and train from scratch on fresh 2D plates")
     s.add_argument("--out", default="runs/demo", help="folder for the data, runs and report")
-    _add_engine_options(s, precision=False)
+    s.add_argument("--steps", type=int, default=None, help="training steps per model (default: the demo's)")
+    _engine(s, precision=False)
     s.set_defaults(fn=cmd_demo)
     return p
 
 
-def _add_engine_options(s, precision: bool = True, compile: bool = False) -> None:
-    s.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda or cuda:K")
-    if precision:
-        s.add_argument("--precision", choices=["fp32", "bf16", "auto"],
-                       help="model arithmetic: bf16 autocast for the MLPs, or auto: bf16 where the CPU/GPU "
-                            "multiplies bf16 natively (AVX512-BF16, AMX, CUDA), else fp32 (default: the config's, fp32)")
-    if compile:
-        s.add_argument("--compile", action="store_true",
-                       help="torch.compile the model (slow first step; faster rollouts, see benchmarks/rollout_vs_fea.py)")
+def _discard_if_new(out: Path | None, existed: bool) -> None:
+    """After a refused command: remove ``out`` if this command created it and it holds no work."""
+    if out is None or existed or not out.exists():
+        return
+    if out.is_dir() and not any(next(out.rglob(pattern), None) for pattern in WORK_FILES):
+        shutil.rmtree(out, ignore_errors=True)
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``sgunet``: parse, run the sub-command and exit with its code; known errors
-    become a one-line message and exit code 2."""
+    become a one-line message and exit code 2, and leave no output folder the command created."""
     keep_freed_host_memory()  # before torch is imported: torch reads THP_MEM_ALLOC_ENABLE once
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
@@ -356,10 +335,13 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if not logging.getLogger().handlers:
         _setup_logging()
+    out = Path(args.out) if getattr(args, "out", None) and args.command not in ("evaluate", "render", "export") else None
+    existed = out is not None and out.exists()
     try:
         code = args.fn(args)
-    except (ValueError, FileNotFoundError, OSError) as exc:
-        log.error("%s", exc)
+    except (ValueError, OSError) as exc:  # DataError, CheckpointError, MeshError, TransferError, missing files
+        _discard_if_new(out, existed)
+        print(f"sgunet {args.command}: error: {exc}", file=sys.stderr, flush=True)
         sys.exit(2)
     sys.exit(code or 0)
 

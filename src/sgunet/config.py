@@ -1,9 +1,14 @@
-"""Configs: one YAML dictionary of parameters per run, with ``section.key=value`` overrides."""
+"""Configs: one YAML file of parameters per run, with ``section.key=value`` overrides, checked
+against :data:`SCHEMA` and read into typed records (:class:`RunConfig` and its sections) that hold
+every default in one place."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -91,16 +96,17 @@ def check_config(cfg: dict, source: str) -> None:
                 raise ValueError(f"{source}: config key '{section}.{key}' must be {_describe(spec[key])}, got {item!r}")
 
 
-def load_config(name_or_path: str, overrides: Sequence[str] = ()) -> dict:
-    """The config file (a path or a shipped name) with ``section.key=value`` overrides, checked."""
+def load_config(name_or_path: str, overrides: Sequence[str] = ()) -> RunConfig:
+    """The config file (a path or a shipped name) with ``section.key=value`` overrides, checked
+    and read into a :class:`RunConfig`."""
     path = resolve_config_path(name_or_path)
-    cfg = yaml.safe_load(path.read_text())
-    for section in ("data", "model", "train"):
-        if section not in cfg:
-            raise ValueError(f"{path}: missing section '{section}'")
-    cfg = apply_overrides(cfg, overrides)
-    check_config(cfg, str(path) + (" with overrides" if overrides else ""))
-    return cfg
+    try:
+        cfg = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{path}: a config must be a mapping of sections")
+    return RunConfig.from_dict(apply_overrides(cfg, overrides), str(path) + (" with overrides" if overrides else ""))
 
 
 def apply_overrides(cfg: dict, overrides: Sequence[str]) -> dict:
@@ -126,3 +132,181 @@ def _parse_value(text: str):
         except ValueError:
             pass
     return value
+
+
+# ------------------------------------------------------------------ typed records
+# Each section's fields are SCHEMA's keys; the defaults below are the only ones in the code.
+@dataclass(frozen=True)
+class DataConfig:
+    """``data``: how trajectories become training samples (``simulate.dataset.TrajectoryDataset``)."""
+
+    scenario: str = ""
+    contact_radius: float = 0.0  # element-node contact radius (absolute length)
+    contact_radius_h: float | None = None  # or: in mean rest edge lengths of each mesh
+    noise_std: float = 0.0
+    noise_draw: str = "fixed"
+    time_noise: int = 0
+    allow_discontinuous: bool = False
+    cache_mb: float = 4096.0
+    smooth_noise_std: float = 0.0
+    smooth_noise_hops: int = 16
+    history_noise_std: float = 0.0
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """``model``: the network (``models.build_model``) and the inputs it is given."""
+
+    type: str = "sgunet"
+    dim: int = 2
+    latent: int = 64
+    hidden_layers: int = 2
+    encoder_steps: int = 1
+    gunet_steps: int = 1  # SguNet only
+    ratios: tuple[int, ...] = ()  # SguNet only: pooling ratio per GUnet stage
+    processor_steps: int = 1  # MGN only
+    node_displacement: bool = True
+    history: bool = False
+    edge_strain: bool = False
+    edge_lookahead: bool = False
+    target: str = "delta"
+
+    @property
+    def pooling_ratios(self) -> list[int]:
+        """Pooling ratio per GUnet stage ([] for MGN, which does not pool)."""
+        return list(self.ratios) if self.type == "sgunet" else []
+
+    def architecture(self) -> dict:
+        """The keys that define this model's type (all but the other type's): what a resume or a
+        warm start must match, and what a checkpoint records."""
+        other = {"sgunet": ("processor_steps",), "mgn": ("gunet_steps", "ratios")}[self.type]
+        return {k: v for k, v in _plain(self).items() if k not in other}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """``train``: the optimisation recipe (``train.loop.train``)."""
+
+    batch_size: int = 8
+    steps: int = 1000
+    lr: float = 1e-4
+    lr_final: float | None = None  # None: constant lr
+    lr_warmup: int = 0
+    lr_schedule: str = "exponential"
+    grad_clip: float = 1.0
+    loss_on_elements: bool = True
+    valid_every: int = 1000
+    valid_trajectories: int = 10
+    valid_steps: int | None = None
+    log_every: int = 50
+    checkpoint_every: int = 500
+    seed: int = 0
+    fraction: int = 1
+    precision: str = "fp32"
+    device: str = "auto"
+    pushforward: int = 0
+    pushforward_after: int = 0
+    unroll: int = 1
+    unroll_after: int = 0
+    compile: bool = False
+    ema_decay: float = 0.0
+    minutes: float | None = None
+    loader_workers: int = 0
+    valid_batch: int = 1
+
+    @property
+    def final_lr(self) -> float:
+        """The learning rate at the end of the schedule."""
+        return self.lr if self.lr_final is None else self.lr_final
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """``transfer``: how ``sgunet finetune`` maps a pre-trained model (``transfer.mapping``)."""
+
+    mapping: str = "uniform"
+    l2sp: float = 0.0
+    keep_io: bool = False
+
+
+@dataclass(frozen=True)
+class PaperConfig:
+    """``paper``: the Table 1 row a config reproduces (reported by ``sgunet info``)."""
+
+    table1_parameters: int | None = None
+    table1_receptive_field: int | None = None
+
+
+SECTIONS = {"data": DataConfig, "model": ModelConfig, "train": TrainConfig, "transfer": TransferConfig,
+            "paper": PaperConfig}
+REQUIRED = {"data": ("scenario", "contact_radius"), "model": ("type", "dim", "latent", "hidden_layers", "encoder_steps"),
+            "train": ("batch_size", "steps", "lr")}
+REQUIRED_BY_TYPE = {"sgunet": ("gunet_steps", "ratios"), "mgn": ("processor_steps",)}
+
+
+def _plain(record) -> dict:
+    """A record's fields as JSON-able values (tuples as lists; unset optional values left out)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(record).items() if v is not None}
+
+
+def _section(cls, values: dict):
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A whole config: its name and one typed record per section."""
+
+    name: str = ""
+    data: DataConfig = field(default_factory=DataConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    transfer: TransferConfig = field(default_factory=TransferConfig)
+    paper: PaperConfig = field(default_factory=PaperConfig)
+
+    @classmethod
+    def from_dict(cls, cfg: dict, source: str = "config") -> "RunConfig":
+        """Check ``cfg`` (a config file's dictionary, or one a checkpoint recorded) and read it;
+        missing keys take the records' defaults, except the ones every model needs."""
+        check_config(cfg, source)
+        for section, keys in REQUIRED.items():
+            values = cfg.get(section, {})
+            needed = keys + (REQUIRED_BY_TYPE.get(values.get("type"), ()) if section == "model" else ())
+            missing = [k for k in needed if k not in values]
+            if missing:
+                raise ValueError(f"{source}: config lacks {', '.join(f'{section}.{k}' for k in missing)}")
+        return cls(name=cfg.get("name", ""), **{s: _section(c, cfg.get(s, {})) for s, c in SECTIONS.items()})
+
+    def to_dict(self) -> dict:
+        """The config as a dictionary (what checkpoints and summaries record): every key, defaults
+        filled in; the model section holds only its own type's keys."""
+        out: dict[str, Any] = {"name": self.name}
+        out.update({s: _plain(getattr(self, s)) for s in SECTIONS})
+        out["model"] = self.model.architecture()
+        return out
+
+    def with_train(self, **values) -> "RunConfig":
+        """A copy with some ``train`` values replaced (``steps``, ``seed``, ...)."""
+        return dataclasses.replace(self, train=dataclasses.replace(self.train, **values))
+
+
+def known_keys(cfg: dict) -> dict:
+    """A config that a checkpoint or a record holds, without the keys this version no longer has
+    (an earlier version's options): what it was trained with, as far as this version can read it."""
+    out = {}
+    for section, value in cfg.items():
+        spec = SCHEMA.get(section)
+        if spec is not None:
+            out[section] = {k: v for k, v in value.items() if k in spec} if isinstance(spec, dict) else value
+    return out
+
+
+def model_config(cfg: "ModelConfig | dict") -> ModelConfig:
+    """A model section as a record (a dictionary such as a checkpoint or a test holds is checked and read)."""
+    if isinstance(cfg, ModelConfig):
+        return cfg
+    check_config({"model": cfg}, "model config")
+    missing = [k for k in REQUIRED["model"] + REQUIRED_BY_TYPE.get(cfg.get("type"), ()) if k not in cfg]
+    if missing:
+        raise ValueError(f"model config lacks {sorted(missing)} for type '{cfg.get('type')}'")
+    return _section(ModelConfig, cfg)

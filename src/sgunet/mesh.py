@@ -8,6 +8,7 @@ import numpy as np
 
 
 NORMAL, OBSTACLE, CLAMPED = 0, 1, 3  # MeshGraphNets node-type codes (obstacle: prescribed motion)
+NUM_NODE_TYPES = 4  # width of the one-hot node type (codes 0..3; code 2 is not used here)
 
 
 class MeshError(ValueError):
@@ -116,3 +117,8 @@ def mean_edge_length(points: np.ndarray, cells: np.ndarray) -> float:
     """Mean length of the unique cell edges of a mesh (points [N, d], cells [C, d+1])."""
     e = cell_edges(cells)
     return float(np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1).mean())
+
+
+def both_directions(pairs: np.ndarray) -> np.ndarray:
+    """Pairs [P, 2] as edges in both directions [2, 2P] int64: all (i, j), then all (j, i)."""
+    return np.concatenate([pairs.T, pairs[:, ::-1].T], axis=1).astype(np.int64)

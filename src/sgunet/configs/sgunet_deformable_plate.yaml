@@ -16,7 +16,7 @@ model:
   dim: 2
   latent: 64
   hidden_layers: 2
-  node_displacement: false  # issue 13: best validation rollout RMSE without the x^t - x^0 node features
+  node_displacement: false  # best validation rollout RMSE without the x^t - x^0 node features
 train:
   batch_size: 8
   steps: 20000

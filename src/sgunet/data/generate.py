@@ -89,20 +89,45 @@ def _ray_results(tasks, address, workers):
         yield ray.get(done[0])
 
 
+def check_request(scenario: str, out: str | Path, options: dict, steps: int | None = None) -> None:
+    """Refuse, before anything is written, a generation that cannot run: an unknown scenario or
+    scenario option, a non-positive step count, or an ``out`` that holds another data set."""
+    import inspect
+
+    from ..fem.scenarios import SCENARIOS
+
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario '{scenario}' (known: {', '.join(SCENARIOS)})")
+    if not isinstance(options, dict):
+        raise ValueError(f"--options: must be a JSON object of {scenario} arguments, got {options!r}")
+    known = [p for p in inspect.signature(SCENARIOS[scenario]["fn"]).parameters if p not in ("seed", "steps")]
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ValueError(f"--options: {scenario} has no option {', '.join(unknown)} (it has {', '.join(known)})")
+    if steps is not None and steps < 1:
+        raise ValueError(f"steps must be at least 1, got {steps}")
+    if (Path(out) / "meta.json").exists():
+        meta = TrajectoryStore(out).meta
+        want = steps or SCENARIOS[scenario]["steps"]
+        if meta.get("scenario", scenario) != scenario or meta.get("steps", want) != want:
+            raise ValueError(f"{out}: holds '{meta.get('scenario')}' with {meta.get('steps')} steps, "
+                             f"not '{scenario}' with {want}")
+    elif Path(out).exists() and (not Path(out).is_dir() or any(f.name != "sgunet.log" for f in Path(out).iterdir())):
+        raise ValueError(f"{out}: exists and is not a data set folder (no meta.json); choose another --out")
+
+
 def generate(scenario: str, out: str | Path, counts: dict[str, int], seed: int = 0, workers: int = 1, backend: str = "local",
              steps: int | None = None, options: dict | None = None, ray_address: str | None = None,
              progress: bool = True) -> dict:
     """Generate ``counts`` = {split: number} trajectories into ``out``; returns a summary dict."""
     from ..fem.scenarios import SCENARIOS
 
-    if scenario not in SCENARIOS:
-        raise ValueError(f"unknown scenario '{scenario}' (known: {', '.join(SCENARIOS)})")
-    steps = steps or SCENARIOS[scenario]["steps"]
     options = options or {}
+    check_request(scenario, out, options, steps)
+    if any(n < 0 for n in counts.values()):
+        raise ValueError(f"trajectory counts must not be negative, got {counts}")
+    steps = steps or SCENARIOS[scenario]["steps"]
     store = TrajectoryStore(out, create=True)
-    if store.meta.get("scenario", scenario) != scenario or store.meta.get("steps", steps) != steps:
-        raise ValueError(f"{out}: holds '{store.meta.get('scenario')}' with {store.meta.get('steps')} steps, "
-                         f"not '{scenario}' with {steps}")
     store.update_meta(scenario=scenario, steps=steps, base_seed=seed, options=options,
                       dim=3 if scenario != "deformable_plate" else 2, trajectory_length=steps + 1)
     tasks = [(scenario, split, i, seed, steps, options)

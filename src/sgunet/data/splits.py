@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -29,3 +30,14 @@ def select_fraction(num: int, fraction: int, seed: int) -> np.ndarray:
         raise ValueError(f"--fraction must be >= 1 (keep 1/K of the training set), got {fraction}")
     keep = max(1, math.ceil(num / fraction))
     return np.sort(np.random.default_rng([seed, 7919]).permutation(num)[:keep])
+
+
+def stored_position(data: str | Path, split: str, traj: int, reshuffle: int = 0) -> tuple[str, int]:
+    """(stored split, position) of trajectory ``traj`` of ``split`` in the data set ``data``, as
+    reshuffled for experiment seed ``reshuffle`` (0: the stored splits); one-line errors otherwise."""
+    splits = reshuffled_splits(TrajectoryStore(data), reshuffle)
+    if split not in splits:
+        raise ValueError(f"{data}: no split '{split}' (it has {', '.join(splits)})")
+    if not 0 <= traj < len(splits[split]):
+        raise ValueError(f"{data}: --traj {traj} is outside split '{split}' ({len(splits[split])} trajectories)")
+    return splits[split][traj]

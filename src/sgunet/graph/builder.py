@@ -1,11 +1,11 @@
 """The graph of a time step, built in torch on any device: the static part of K meshes once, each
 step's batch from positions that stay on that device. The one writer of the feature layout of
-:mod:`sgunet.graph.hetero` (training batches, validation, rollouts and benchmarks all use it).
+:mod:`sgunet.graph.features` (training batches, validation, rollouts and benchmarks all use it).
 
 Per step only what depends on the positions is computed: element positions, node and edge
 features, contact edges and the pooled levels' coarse edges. On a GPU a rollout so never leaves
-the card between steps. Contact search: :func:`~sgunet.graph.hetero.contact_edges` (KD-trees) on a
-CPU, :func:`contact_edges_torch` (the same candidates, blocked exact distances) elsewhere.
+the card between steps. Contact search: :mod:`sgunet.graph.contact` (KD-trees on a CPU, blocked exact
+distances elsewhere).
 """
 from __future__ import annotations
 
@@ -15,11 +15,11 @@ import numpy as np
 import torch
 
 from .batch import GraphBatch
-from .hetero import KINEMATIC_TYPES, NUM_NODE_TYPES, MeshTopology, candidate_sets, contact_edges, motion_columns
+from .contact import contact_edges, contact_edges_torch
+from .features import KINEMATIC_TYPES, NUM_NODE_TYPES
+from .hetero import StaticGraph
 from .records import EDGE_SETS, EdgeSet, PooledLevel
 
-# candidate pairs per distance block of the contact search (float64: 128 MiB of distances)
-CONTACT_BLOCK = 1 << 24
 # the static edge sets' (source, target) node sets; contact edges are found every step
 STATIC_EDGE_SETS = {"mm": ("mesh", "mesh"), "ee": ("elem", "elem"), "me": ("mesh", "elem"), "em": ("elem", "mesh")}
 
@@ -42,38 +42,6 @@ def element_positions(x: torch.Tensor, cells: torch.Tensor) -> torch.Tensor:
     return total / cells.shape[1]
 
 
-def _sorted_both_directions(pairs: torch.Tensor, num: int) -> torch.Tensor:
-    """Pairs [P, 2] (i < j) sorted by (i, j), then both directions: [2, 2P] (as ``hetero``)."""
-    pairs = pairs[torch.argsort(pairs[:, 0] * num + pairs[:, 1])]
-    return torch.cat([pairs.T, pairs.flip(1).T], dim=1)
-
-
-def _near_box(points: torch.Tensor, other: torch.Tensor, radius: float) -> torch.Tensor:
-    """:func:`~sgunet.graph.hetero.near_box` in torch (tensors have ``amin``, not NumPy's ``min(0)``)."""
-    return ((points >= other.amin(0) - radius) & (points <= other.amax(0) + radius)).all(1)
-
-
-def contact_edges_torch(elem_pos: torch.Tensor, body: torch.Tensor, radius: float) -> torch.Tensor:
-    """:func:`~sgunet.graph.hetero.contact_edges` on ``elem_pos``'s device [2, E]: the same
-    candidate sets, then their exact distances (no matrix-product shortcut) in blocks."""
-    bodies = torch.unique(body)
-    empty = torch.zeros((2, 0), dtype=torch.int64, device=elem_pos.device)
-    if radius <= 0 or len(bodies) < 2:
-        return empty
-    found = []
-    for ia, ib in candidate_sets(elem_pos, [torch.nonzero(body == b).flatten() for b in bodies], radius, _near_box):
-        pa, pb = elem_pos[ia], elem_pos[ib]
-        rows = max(CONTACT_BLOCK // max(len(ib), 1), 1)
-        for start in range(0, len(ia), rows):
-            dist = torch.cdist(pa[start:start + rows], pb, compute_mode="donot_use_mm_for_euclid_dist")
-            near = torch.nonzero(dist <= radius)
-            found.append(torch.stack([ia[start + near[:, 0]], ib[near[:, 1]]], dim=1))
-    if not found:
-        return empty
-    pairs = torch.sort(torch.cat(found), dim=1).values
-    return _sorted_both_directions(pairs, len(elem_pos)) if len(pairs) else empty
-
-
 def coarsen_edges_torch(edge_index: torch.Tensor, clusters: torch.Tensor, num_coarse: int) -> tuple[torch.Tensor, torch.Tensor]:
     """:func:`~sgunet.graph.pooling.coarsen_edges` in torch: (coarse edges [2, E'] sorted by
     (source, target), edge_map [E] with -1 for an edge inside one cluster)."""
@@ -89,14 +57,13 @@ class GraphBuilder:
     """K meshes as one disconnected graph on ``device``, ready for :meth:`batch` at every step.
 
     Args:
-        topos: each mesh's static part; mesh_positions [N_g, d]: their rest positions;
-        contact_radii: each mesh's element-node contact radius; device: where batches are built.
+        graphs: each mesh's static part, rest positions and contact radius; device: where batches are built.
     Node order: graph 0's nodes, then graph 1's, ...; edge sets, pooled clusters and coarse nodes
     are offset likewise (PyG's ``Batch``), so a batch runs through the models like one graph.
     """
 
-    def __init__(self, topos: Sequence[MeshTopology], mesh_positions: Sequence[np.ndarray],
-                 contact_radii: Sequence[float], device: str | torch.device = "cpu"):
+    def __init__(self, graphs: Sequence[StaticGraph], device: str | torch.device = "cpu"):
+        topos = [g.topology for g in graphs]
         self.device = torch.device(device)
         self.num_graphs = len(topos)
         self.num_mesh = [t.num_mesh for t in topos]
@@ -104,7 +71,7 @@ class GraphBuilder:
         mesh_off = np.concatenate([[0], np.cumsum(self.num_mesh)[:-1]])
         elem_off = np.concatenate([[0], np.cumsum(self.num_elem)[:-1]])
         self.elem_ranges = [(int(o), int(o + c)) for o, c in zip(elem_off, self.num_elem)]
-        self.radii = [float(r) for r in contact_radii]
+        self.radii = [float(g.contact_radius) for g in graphs]
 
         def on(array, dtype=None):
             return torch.as_tensor(np.ascontiguousarray(array), dtype=dtype, device=self.device)
@@ -120,7 +87,7 @@ class GraphBuilder:
         self.search_on_host = self.device.type == "cpu"
         self.body = [t.body for t in topos]
         self.body_t = [on(t.body, torch.int64) for t in topos]
-        self.mesh_pos = on(np.concatenate(mesh_positions), torch.float64)
+        self.mesh_pos = on(np.concatenate([g.rest for g in graphs]), torch.float64)
         self.elem_pos0 = element_positions(self.mesh_pos, self.cells)
         index = {
             "mm": np.concatenate([t.mm + o for t, o in zip(topos, mesh_off)], axis=1),
@@ -152,7 +119,7 @@ class GraphBuilder:
         return torch.cat(parts, dim=1)
 
     def batch(self, x_t: torch.Tensor, x_next: torch.Tensor, x_prev: torch.Tensor | None = None) -> GraphBatch:
-        """The step's batch (features laid out as in :mod:`sgunet.graph.hetero`): positions x^t,
+        """The step's batch (features laid out as in :mod:`sgunet.graph.features`): positions x^t,
         x^{t+1} (read at kinematic nodes and for the targets) and, for models with history,
         x^{t-1}; all [N, d] float64 on the device."""
         e_t, e_next = element_positions(x_t, self.cells), element_positions(x_next, self.cells)
@@ -181,37 +148,16 @@ class GraphBuilder:
             mask_mesh=self.mask_mesh, mask_elem=self.mask_elem, num_graphs=self.num_graphs)
 
 
-def edge_lookahead(batch: GraphBatch, dim: int) -> dict[str, torch.Tensor]:
-    """Per edge set, x~_ij | |x~_ij| [E_s, d+1] (float32): the edge vector once the kinematic nodes
-    have made their prescribed step and the others have not moved yet, read from a batch's features
-    (x_ij^t and the mesh nodes' motion columns; an element node moves with the mean of its
-    vertices). On a contact edge it is how close the obstacle comes to a plate element if the plate
-    does not give way, the load of the step, which x_ij^t and the motion at the obstacle's mesh
-    nodes show only some hops apart (beyond the paper)."""
-    motion = {"mesh": batch.x_mesh[:, motion_columns(dim)]}
-    me = batch.edge_sets["me"].index
-    moved = torch.zeros((batch.num_elem, dim), dtype=motion["mesh"].dtype, device=motion["mesh"].device)
-    motion["elem"] = moved.index_add_(0, me[1], motion["mesh"].index_select(0, me[0])) / (dim + 1)  # d+1 vertices a cell
-    out = {}
-    for name, (src, tgt) in EDGE_SETS.items():
-        es = batch.edge_sets[name]
-        rel = (es.features[:, dim + 1:2 * dim + 1] + motion[src].index_select(0, es.index[0])
-               - motion[tgt].index_select(0, es.index[1]))
-        out[name] = torch.cat([rel, torch.linalg.vector_norm(rel, dim=1, keepdim=True)], dim=1)
-    return out
-
-
 def stacked(arrays: Sequence[np.ndarray], device: str | torch.device = "cpu") -> torch.Tensor:
     """Per-graph positions [N_g, d] (NumPy) as the batch's [N, d] float64 tensor on ``device``."""
     return torch.from_numpy(np.concatenate(arrays).astype(np.float64)).to(device)
 
 
-def build_batch(topos: Sequence[MeshTopology], mesh_positions: Sequence[np.ndarray], states: Sequence[np.ndarray],
-                next_states: Sequence[np.ndarray], contact_radii: Sequence[float],
+def build_batch(graphs: Sequence[StaticGraph], states: Sequence[np.ndarray], next_states: Sequence[np.ndarray],
                 previous: Sequence[np.ndarray] | None = None, device: str | torch.device = "cpu") -> GraphBatch:
     """One step's batch of K graphs from NumPy positions (training batches; a rollout keeps its
     :class:`GraphBuilder` instead): states x^t, next_states x^{t+1} and, for models with history,
     previous x^{t-1}, each [N_g, d] per graph."""
-    builder = GraphBuilder(topos, mesh_positions, contact_radii, device)
+    builder = GraphBuilder(graphs, device)
     return builder.batch(stacked(states, device), stacked(next_states, device),
                          None if previous is None else stacked(previous, device))

@@ -29,3 +29,13 @@ class PooledLevel(NamedTuple):
     num_coarse: int
     edge_map: torch.Tensor
     coarse_edge_index: torch.Tensor
+
+
+class ModelInputs(NamedTuple):
+    """What a model reads besides the batch's structure: the normalised features.
+
+    x_mesh [N, F_M], x_elem [C, F_E]; edge_attr {edge set: [E_s, F]} (layout: ``graph.features``)."""
+
+    x_mesh: torch.Tensor
+    x_elem: torch.Tensor
+    edge_attr: dict

@@ -10,22 +10,11 @@ import torch
 from torch import nn
 
 from ..graph.batch import GraphBatch
-from ..graph.records import EDGE_SETS
+from ..graph.features import feature_sizes
+from ..graph.records import EDGE_SETS, ModelInputs
 from .layers import MLP, GraphNetBlock, Processor
 
 EDGE_INPUTS = tuple(EDGE_SETS)
-
-
-def feature_sizes(dim: int, num_node_types: int = 4, history: bool = False, edge_strain: bool = False,
-                  edge_lookahead: bool = False) -> dict:
-    """Raw feature widths for a d-dimensional mesh (see ``sgunet.graph.hetero``); ``history`` adds
-    the last step's motion x^t - x^{t-1} (d columns) to mesh and element nodes, ``edge_strain``
-    x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0| and ``edge_lookahead`` the edge vector after the
-    kinematic nodes' prescribed step (``sgunet.graph.builder.edge_lookahead``; d + 1 columns each)
-    to every edge set."""
-    extra = dim if history else 0
-    derived = (dim + 1) * (int(edge_strain) + int(edge_lookahead))
-    return {"mesh": num_node_types + 2 * dim + extra, "elem": 2 + dim + extra, "edge": 2 * dim + 2 + derived, "out": dim}
 
 
 class Encoder(nn.Module):
@@ -41,12 +30,12 @@ class Encoder(nn.Module):
         self.elem_processor = Processor(steps, latent, hidden_layers)
         self.mesh_to_elem = Processor(steps, latent, hidden_layers)
 
-    def forward(self, batch: GraphBatch, inputs: dict) -> tuple[torch.Tensor, ...]:
+    def forward(self, batch: GraphBatch, inputs: ModelInputs) -> tuple[torch.Tensor, ...]:
         """``inputs``: normalised x_mesh [N, F_M], x_elem [C, F_E], edge_attr {set: [E, F]}.
         Returns latents h_mesh [N, L], h_elem [C, L], e_elem [E_ee + E_contact, L], e_em [E_em, L]."""
-        e = {k: self.edge_mlps[k](inputs["edge_attr"][k]) for k in EDGE_INPUTS}
-        h_mesh = self.mesh_mlp(inputs["x_mesh"])
-        h_elem = self.elem_mlp(inputs["x_elem"])
+        e = {k: self.edge_mlps[k](inputs.edge_attr[k]) for k in EDGE_INPUTS}
+        h_mesh = self.mesh_mlp(inputs.x_mesh)
+        h_elem = self.elem_mlp(inputs.x_elem)
         h_mesh, _ = self.mesh_processor(h_mesh, batch.edge_sets["mm"].index, e["mm"])
         e_elem = torch.cat([e["ee"], e["contact"]], dim=0)
         h_elem, e_elem = self.elem_processor(h_elem, batch.elem_edge_index, e_elem)
@@ -84,7 +73,7 @@ class MeshSimulator(nn.Module):
         """The model's processor on G^E: element latents h_elem [C, L], edge latents e_elem [E, L] -> [C, L]."""
         raise NotImplementedError
 
-    def forward(self, batch: GraphBatch, inputs: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(self, batch: GraphBatch, inputs: ModelInputs) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised inputs -> normalised Delta x of mesh nodes [N, d] and element nodes [C, d]."""
         h_mesh, h_elem, e_elem, e_em = self.encoder(batch, inputs)
         h_elem = self.process(batch, h_elem, e_elem)

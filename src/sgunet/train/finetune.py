@@ -4,17 +4,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from ..config import resolve_named
+from ..config import ModelConfig, known_keys, model_config
+from ..simulate.checkpoint import check_compatible, check_same_model, load_checkpoint
+from ..simulate.shipped import resolve_checkpoint
 from ..transfer.mapping import transfer_weights
 from ..transfer.regularization import L2SP
-from .checkpoint import check_compatible, check_same_model, load_checkpoint
-
-PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
-
-
-def resolve_pretrained(name_or_path: str) -> Path:
-    """A checkpoint path, or the name of a checkpoint shipped in ``sgunet/pretrained``."""
-    return resolve_named(name_or_path, PRETRAINED_DIR, ".pt", "pre-trained checkpoint")
 
 
 def model_state(checkpoint: dict) -> dict:
@@ -22,13 +16,15 @@ def model_state(checkpoint: dict) -> dict:
     return {k[len("model."):]: v for k, v in checkpoint["model"].items() if k.startswith("model.")}
 
 
-def make_prepare(pretrained: str, mapping: str, l2sp: float = 0.0, keep_io: bool = False) -> Callable:
-    """``prepare`` hook for :func:`sgunet.train.loop.train`."""
-    path = resolve_pretrained(pretrained)
+def make_prepare(pretrained: str | Path, mapping: str, l2sp: float = 0.0, keep_io: bool = False) -> Callable:
+    """``prepare`` hook for :func:`sgunet.train.loop.train`: ``pretrained`` (a run folder's best
+    checkpoint, a ``.pt`` file or a shipped name) mapped onto the new model, L2-SP towards it."""
+    path = resolve_checkpoint(pretrained)
     ckpt = load_checkpoint(path)
+    pretrained_model = model_config(known_keys(ckpt["config"])["model"])
 
     def prepare(simulator):
-        report = transfer_weights(model_state(ckpt), ckpt["config"]["model"], simulator.model, mapping, keep_io)
+        report = transfer_weights(model_state(ckpt), pretrained_model, simulator.model, mapping, keep_io)
         transferred = [n for n, r in report.items() if r["init"] != "random"]
         regularizer = L2SP(simulator.model, transferred, l2sp) if l2sp > 0 else None
         return regularizer, {"transfer": {"pretrained": str(path), "mapping": mapping, "l2sp": l2sp, "tensors": report}}
@@ -36,11 +32,12 @@ def make_prepare(pretrained: str, mapping: str, l2sp: float = 0.0, keep_io: bool
     return prepare
 
 
-def make_warm_start(path: str | Path, model_cfg: dict) -> Callable:
+def make_warm_start(path: str | Path, model_cfg: ModelConfig) -> Callable:
     """``prepare`` hook that starts a run from the weights and normalisers of a checkpoint of the
     same model (a new recipe continuing a trained model: new optimiser, LR schedule and step
     count; the normalisers keep accumulating from the checkpoint's statistics). Unlike fine-tuning
     nothing is re-initialised, so the first step already predicts as the checkpoint did."""
+    path = resolve_checkpoint(path, "last")
     ckpt = load_checkpoint(path)
     check_same_model(ckpt, model_cfg, str(path), "a warm start needs the same model (transfer to another one with sgunet finetune)")
 

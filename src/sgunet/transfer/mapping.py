@@ -11,6 +11,7 @@ import math
 
 import torch
 
+from ..config import ModelConfig, model_config
 from ..models.mgn import MeshGraphNet
 from ..models.sgunet import SguNet
 
@@ -83,26 +84,25 @@ def _model_type(model) -> str:
     raise TransferError(f"cannot transfer into a {type(model).__name__}: only SguNet and MeshGraphNet")
 
 
-def transfer_weights(pt_state: dict, pt_cfg: dict, model: torch.nn.Module, mapping: str = "uniform", keep_io: bool = False) -> dict:
-    """Initialise ``model`` from the pre-trained model state ``pt_state`` (model parameters only).
-
-    Returns the transfer report: for every fine-tuned tensor, ``{"init": "mean"|"copy"|"random",
-    "sources": [pre-trained tensor names]}``.
-    """
-    if pt_cfg.get("type") not in ("sgunet", "mgn"):
-        raise TransferError(f"the pre-trained checkpoint is not a SguNet/MGN (model.type = {pt_cfg.get('type')!r})")
+def _check_transferable(pt_cfg: ModelConfig, model: torch.nn.Module, mapping: str, keep_io: bool) -> str:
+    """The fine-tuned model's type, after checking that ``pt_cfg``'s model can be mapped onto it."""
     _index_map(mapping, 1, 1)
     ft_type = _model_type(model)
-    if pt_cfg["type"] != ft_type:
-        raise TransferError(f"cannot map a pre-trained {pt_cfg['type']} onto a {ft_type}: their processors differ "
+    if pt_cfg.type != ft_type:
+        raise TransferError(f"cannot map a pre-trained {pt_cfg.type} onto a {ft_type}: their processors differ "
                             f"(transfer SguNet->SguNet or MGN->MGN)")
-    if pt_cfg["latent"] != model.latent:
-        raise TransferError(f"latent sizes differ: pre-trained {pt_cfg['latent']}, fine-tuned {model.latent}; "
+    if pt_cfg.latent != model.latent:
+        raise TransferError(f"latent sizes differ: pre-trained {pt_cfg.latent}, fine-tuned {model.latent}; "
                             f"Graph-Net block weights cannot be mapped")
-    if pt_cfg.get("dim") != model.dim and keep_io:
-        raise TransferError(f"keep_io needs the same dimension (pre-trained {pt_cfg.get('dim')}D, now {model.dim}D)")
+    if pt_cfg.dim != model.dim and keep_io:
+        raise TransferError(f"keep_io needs the same dimension (pre-trained {pt_cfg.dim}D, now {model.dim}D)")
+    return ft_type
+
+
+def _block_plan(pt_state: dict, model: torch.nn.Module, ft_type: str, mapping: str) -> dict:
+    """{fine-tuned block prefix: per stage, the pre-trained block prefixes it averages (None: random)}."""
     ft_state = model.state_dict()
-    plan = {}  # ft block prefix -> list (over stages) of lists of pt block prefixes, or None
+    plan = {}
 
     def plan_processor(ft_prefix, pt_prefixes):
         for j, src in enumerate(_block_sources(mapping, pt_state, pt_prefixes, _num_blocks(ft_state, ft_prefix))):
@@ -110,47 +110,61 @@ def transfer_weights(pt_state: dict, pt_cfg: dict, model: torch.nn.Module, mappi
 
     for name in ("mesh_processor", "elem_processor", "mesh_to_elem"):
         plan_processor(f"encoder.{name}.blocks.", [f"encoder.{name}.blocks."])
-    if ft_type == "sgunet":
-        plan_processor("gunet.bottom.blocks.", ["gunet.bottom.blocks."])
-        l_pt = _num_blocks(pt_state, "gunet.down_processors.")
-        l_ft = len(model.gunet.ratios)
-        for i, stages in enumerate(_index_map(mapping, l_pt, l_ft)):
-            for side in ("down_processors", "up_processors"):
-                ft_prefix = f"gunet.{side}.{i}.blocks."
-                if stages is None:
-                    for j in range(_num_blocks(ft_state, ft_prefix)):
-                        plan[f"{ft_prefix}{j}."] = None
-                else:
-                    plan_processor(ft_prefix, [f"gunet.{side}.{s}.blocks." for s in stages])
-    else:
+    if ft_type == "mgn":
         plan_processor("processor.blocks.", ["processor.blocks."])
+        return plan
+    plan_processor("gunet.bottom.blocks.", ["gunet.bottom.blocks."])
+    l_pt = _num_blocks(pt_state, "gunet.down_processors.")
+    for i, stages in enumerate(_index_map(mapping, l_pt, len(model.gunet.ratios))):
+        for side in ("down_processors", "up_processors"):
+            ft_prefix = f"gunet.{side}.{i}.blocks."
+            if stages is None:
+                plan.update({f"{ft_prefix}{j}.": None for j in range(_num_blocks(ft_state, ft_prefix))})
+            else:
+                plan_processor(ft_prefix, [f"gunet.{side}.{s}.blocks." for s in stages])
+    return plan
 
+
+def _mapped_tensor(pt_state: dict, name: str, tensor: torch.Tensor, block: str, stages: list) -> tuple[torch.Tensor, list]:
+    """Fine-tuned tensor ``name`` of ``block`` as the mean over ``stages`` of the means of their
+    pre-trained blocks' same tensors, and the names it was made from."""
+    suffix = name[len(block):]
+    per_stage, names = [], []
+    for blocks in stages:
+        srcs = [f"{b}{suffix}" for b in blocks]
+        for s in srcs:
+            if s not in pt_state or pt_state[s].shape != tensor.shape:
+                raise TransferError(f"pre-trained tensor {s} is missing or has another shape than {name}")
+        per_stage.append(torch.stack([pt_state[s] for s in srcs]).mean(0))
+        names += srcs
+    return torch.stack(per_stage).mean(0), names
+
+
+def transfer_weights(pt_state: dict, pt_cfg: ModelConfig | dict, model: torch.nn.Module, mapping: str = "uniform",
+                     keep_io: bool = False) -> dict:
+    """Initialise ``model`` from the pre-trained model state ``pt_state`` (model parameters only)
+    of a model ``pt_cfg``.
+
+    Returns the transfer report: for every fine-tuned tensor, ``{"init": "mean"|"copy"|"random",
+    "sources": [pre-trained tensor names]}``.
+    """
+    try:
+        pt_cfg = model_config(pt_cfg)
+    except ValueError as exc:
+        raise TransferError(f"the pre-trained checkpoint is not a SguNet/MGN ({exc})") from exc
+    plan = _block_plan(pt_state, model, _check_transferable(pt_cfg, model, mapping, keep_io), mapping)
+    ft_state = model.state_dict()
     report, new_state = {}, {}
     for name, tensor in ft_state.items():
         block = next((p for p in plan if name.startswith(p)), None)
-        if block is None:  # encoder input MLPs and decoder
-            if keep_io and name in pt_state and pt_state[name].shape == tensor.shape:
-                new_state[name] = pt_state[name].clone()
-                report[name] = {"init": "copy", "sources": [name]}
-            else:
-                report[name] = {"init": "random", "sources": []}
-            continue
-        stages = plan[block]
-        if stages is None:
+        if block is None and keep_io and name in pt_state and pt_state[name].shape == tensor.shape:
+            new_state[name] = pt_state[name].clone()  # encoder input MLPs and decoder, kept
+            report[name] = {"init": "copy", "sources": [name]}
+        elif block is None or plan[block] is None:
             report[name] = {"init": "random", "sources": []}
-            continue
-        suffix = name[len(block):]
-        per_stage = []
-        names = []
-        for blocks in stages:
-            srcs = [f"{b}{suffix}" for b in blocks]
-            for s in srcs:
-                if s not in pt_state or pt_state[s].shape != tensor.shape:
-                    raise TransferError(f"pre-trained tensor {s} is missing or has another shape than {name}")
-            per_stage.append(torch.stack([pt_state[s] for s in srcs]).mean(0))
-            names += srcs
-        new_state[name] = torch.stack(per_stage).mean(0)
-        report[name] = {"init": "copy" if len(names) == 1 else "mean", "sources": names}
+        else:
+            new_state[name], names = _mapped_tensor(pt_state, name, tensor, block, plan[block])
+            report[name] = {"init": "copy" if len(names) == 1 else "mean", "sources": names}
     model.load_state_dict({**ft_state, **new_state})
     return report
 

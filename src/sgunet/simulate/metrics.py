@@ -52,7 +52,42 @@ def baseline_rmse(traj: dict, mask: np.ndarray, num_frames: int) -> dict:
             for key, value in rollout_rmse(pred[:num_frames], truth, mask).items()}
 
 
-def mean_std(values: Iterable[float]) -> dict:
-    """{mean, std (ddof 1; 0 for one value), n} of some values."""
-    v = np.asarray(list(values), float)
+def ratio(value: float, baseline: float) -> float | None:
+    """value / baseline, or None ("n/a") where the baseline is 0: a predictor that is exact on
+    these frames leaves nothing to compare with (never a huge number)."""
+    return float(value / baseline) if baseline > 0 else None
+
+
+def edge_strains(positions: np.ndarray, rest: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Engineering strain of each edge at each frame [T, E]: |x_i - x_j| / |X_i - X_j| - 1 for
+    positions [T, N, d], rest positions X [N, d] and edges [2, E] (0 under any rigid motion)."""
+    length = np.linalg.norm(positions[:, edges[0]] - positions[:, edges[1]], axis=-1)
+    return length / np.linalg.norm(rest[edges[0]] - rest[edges[1]], axis=-1) - 1.0
+
+
+def strain_scores(pred: np.ndarray, truth: np.ndarray, rest: np.ndarray, edges: np.ndarray) -> dict:
+    """The shape of a rollout: ``strain_rmse``, the RMS over steps 1.. and ``edges`` [2, E] of the
+    predicted minus the true mesh-edge strain (:func:`edge_strains`); ``true_strain_rms``, the RMS
+    of the true strains (what a predictor that keeps the rest shape, as both trivial ones do,
+    scores); ``strain_vs_true``, their ratio. A crumpled rollout has a strain error far above the
+    true strains even where its positions are close."""
+    if edges.shape[1] == 0 or len(pred) < 2:
+        return {"strain_rmse": 0.0, "true_strain_rms": 0.0, "strain_vs_true": None}
+    true = edge_strains(truth[1:], rest, edges)
+    error = float(np.sqrt(np.mean((edge_strains(pred[1:], rest, edges) - true) ** 2)))
+    scale = float(np.sqrt(np.mean(true ** 2)))
+    return {"strain_rmse": error, "true_strain_rms": scale, "strain_vs_true": ratio(error, scale)}
+
+
+def mean_std(values: Iterable[float | None]) -> dict:
+    """{mean, std (ddof 1; 0 for one value), n} of some values; None values (ratios against a zero
+    baseline) are left out, and with none left the mean and std are None."""
+    v = np.asarray([x for x in values if x is not None], float)
+    if not len(v):
+        return {"mean": None, "std": None, "n": 0}
     return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0, "n": int(len(v))}
+
+
+def shown(value: float | None, digits: str = ".3g") -> str:
+    """A score as a table shows it: ``n/a`` for a ratio against a zero baseline."""
+    return "n/a" if value is None else format(value, digits)

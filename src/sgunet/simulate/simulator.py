@@ -6,46 +6,43 @@ import logging
 import torch
 from torch import nn
 
-from .normalization import GraphNormalizers
+from ..config import ModelConfig, model_config
 from ..graph.batch import GraphBatch
-from ..graph.builder import edge_lookahead
-from ..graph.hetero import displacement_columns, edge_strain
+from ..graph.features import displacement_columns, edge_inputs
+from ..graph.records import ModelInputs
 from ..models import build_model, input_sizes
 from .device import autocast, check_precision
+from .normalization import GraphNormalizers
 
 log = logging.getLogger(__name__)
 
 
 class LearnedSimulator(nn.Module):
-    """``model_cfg`` -> model + normalisers. ``precision`` ``bf16`` runs the model under bf16
-    autocast; normalisers, targets, loss (and the optimiser state) stay fp32.
-    ``model_cfg["node_displacement"] = False`` zeroes the x^t - x^0 node features (the paper has
-    them; without them the model sees deformation only through the edges' x_ij^t vs x_ij^0).
-    ``model_cfg["history"] = True``: the inputs also hold the last step's motion x^t - x^{t-1}
-    (``history`` tells the data and rollout code to build them). ``model_cfg["edge_strain"] = True``:
-    the edge inputs also hold x_ij^t - x_ij^0 | |x_ij^t| - |x_ij^0|, derived here from the edge
-    features (beyond the paper). ``model_cfg["edge_lookahead"] = True``: the edge inputs also hold
-    the edge vector after the kinematic nodes' prescribed step (:func:`~sgunet.graph.builder.edge_lookahead`,
-    beyond the paper). ``model_cfg["target"] = "displacement"``: the model predicts each
+    """``model_cfg`` (a :class:`~sgunet.config.ModelConfig`, or its dictionary) -> model +
+    normalisers. ``precision`` ``bf16`` runs the model under bf16 autocast; normalisers, targets,
+    loss (and the optimiser state) stay fp32. ``node_displacement: false`` zeroes the x^t - x^0
+    node features (the paper has them; without them the model sees deformation only through the
+    edges' x_ij^t vs x_ij^0). ``history``: the inputs also hold the last step's motion x^t - x^{t-1}
+    (``history`` tells the data and rollout code to build them). ``edge_strain`` and
+    ``edge_lookahead``: the edge inputs also hold the columns that
+    :func:`~sgunet.graph.features.edge_inputs` derives (beyond the paper). ``target:
+    displacement``: the model predicts each
     node's displacement from rest x^{t+1} - x^0 instead of the step Delta x = x^{t+1} - x^t (the
     paper's); Delta x is then that minus x^t - x^0 (beyond the paper: a frictionless quasi-static
     state is a function of the load, so an error made at one step need not carry over to the next).
     ``loss_and_delta`` and ``predict_delta`` give Delta x either way."""
 
-    def __init__(self, model_cfg: dict, loss_on_elements: bool = True, precision: str = "fp32"):
+    def __init__(self, model_cfg: ModelConfig | dict, loss_on_elements: bool = True, precision: str = "fp32"):
         super().__init__()
-        self.model = build_model(model_cfg)
-        self.history = bool(model_cfg.get("history", False))
-        self.dim, self.strain_inputs = int(model_cfg["dim"]), bool(model_cfg.get("edge_strain", False))
-        self.lookahead_inputs = bool(model_cfg.get("edge_lookahead", False))
-        self.normalizers = GraphNormalizers(input_sizes(model_cfg))
+        self.config = model_config(model_cfg)
+        self.model = build_model(self.config)
+        self.history, self.dim = self.config.history, self.config.dim
+        self.normalizers = GraphNormalizers(input_sizes(self.config))
         self.loss_on_elements = loss_on_elements
         self.precision = check_precision(precision)
-        self.target = model_cfg.get("target", "delta")
-        if self.target not in ("delta", "displacement"):
-            raise ValueError(f"model.target must be 'delta' or 'displacement', got {self.target!r}")
+        self.target = self.config.target
         self.displacement = displacement_columns(self.dim)
-        self.hidden_columns = [] if model_cfg.get("node_displacement", True) else list(self.displacement.items())
+        self.hidden_columns = [] if self.config.node_displacement else list(self.displacement.items())
         # kept out of the module tree (and so out of state_dict): the compiled view shares the weights
         object.__setattr__(self, "_compiled", None)
 
@@ -62,18 +59,13 @@ class LearnedSimulator(nn.Module):
         """Where the weights are."""
         return next(self.parameters()).device
 
-    def _inputs(self, batch, accumulate: bool = False) -> dict:
-        derived = []  # per option, {edge set: extra columns}, appended in feature_sizes' order
-        if self.strain_inputs:
-            derived.append({k: edge_strain(es.features, self.dim) for k, es in batch.edge_sets.items()})
-        if self.lookahead_inputs:
-            derived.append(edge_lookahead(batch, self.dim))
-        edge_attr = {k: torch.cat([es.features, *(d[k] for d in derived)], dim=1)
-                     for k, es in batch.edge_sets.items()} if derived else None
+    def _inputs(self, batch: GraphBatch, accumulate: bool = False) -> ModelInputs:
+        edge_attr = edge_inputs(batch, self.dim, self.config.edge_strain, self.config.edge_lookahead)
         inputs = self.normalizers.inputs(batch, accumulate, edge_attr)
         for key, columns in self.hidden_columns:
-            inputs[key] = inputs[key].clone()
-            inputs[key][:, columns] = 0.0
+            hidden = getattr(inputs, key).clone()
+            hidden[:, columns] = 0.0
+            inputs = inputs._replace(**{key: hidden})
         return inputs
 
     def _model(self, batch, inputs):

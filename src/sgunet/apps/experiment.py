@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .atomic import atomic_write_text
-from .parallel import spawn_pool
+from ..atomic import atomic_write_text
+from ..parallel import spawn_pool
 
 log = logging.getLogger(__name__)
 METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "uniform": "Fine-tuned (uni)"}
@@ -55,8 +55,8 @@ def _write_json(path: Path, obj) -> None:
 
 def experiment_splits(spec: dict, seed: int) -> dict:
     """The splits a run of ``seed`` uses: reshuffled per seed unless the spec says ``reshuffle: false``."""
-    from .data.splits import reshuffled_splits
-    from .data.storage import TrajectoryStore
+    from ..data.splits import reshuffled_splits
+    from ..data.storage import TrajectoryStore
 
     return reshuffled_splits(TrajectoryStore(spec["data"]), seed if spec.get("reshuffle", True) else 0)
 
@@ -65,10 +65,11 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     """Train and score one run (on ``device``, in ``precision``); returns its result record."""
     import torch
 
-    from .config import load_config
-    from .train.evaluate import evaluate_run
-    from .train.finetune import make_prepare
-    from .train.loop import logged_losses, train
+    from ..config import load_config
+    from ..simulate.evaluate import evaluate_run
+    from ..train.finetune import make_prepare
+    from ..train.loop import train
+    from ..train.runlog import logged_losses
 
     torch.set_num_threads(1)
     cfg = load_config(spec["models"][run["model"]], list(spec.get("overrides", [])) + run["overrides"])
@@ -86,7 +87,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
                            device=device or "auto")
         scores[split] = {**res["summary"], "rmse_per_step": res["rmse_per_step"]}
-    return {**run, "experiment": spec["name"], "config": cfg, "steps": spec["steps"],
+    return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": spec["steps"],
             "train_trajectories": summary["train_trajectories"], "wall_time_s": time.perf_counter() - t0,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
             "loss_curve": logged_losses(run_dir / "log.csv"), "data": str(spec["data"])}
@@ -107,7 +108,7 @@ def ensure_data(spec: dict, workers: int) -> None:
     gen = spec.get("generate")
     if not gen:
         return
-    from .data.generate import generate
+    from ..data.generate import generate
 
     summary = generate(gen["scenario"], spec["data"], gen["splits"], seed=gen.get("seed", 0), workers=workers,
                        steps=gen.get("steps"), options=gen.get("options", {}))
@@ -160,7 +161,7 @@ def _fmt(values) -> str:
 
 def summarize(spec_path: str | Path) -> Path:
     """Table (mean ± std, p-values) and plots of the finished runs of a spec; returns the table's path."""
-    from .viz.render import validation_curves
+    from ..viz.render import validation_curves
 
     spec = load_spec(spec_path)
     results = _results(spec)

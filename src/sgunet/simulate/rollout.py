@@ -3,18 +3,26 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import torch
 
 from ..graph.builder import GraphBuilder
-from ..graph.hetero import MeshTopology
+from ..graph.hetero import MeshTopology, StaticGraph
 from ..mesh import OBSTACLE
-from .metrics import baseline_rmse, rollout_rmse, step_errors
+from .metrics import baseline_rmse, ratio, rollout_rmse, step_errors, strain_scores
 
 if TYPE_CHECKING:
     from .simulator import LearnedSimulator
+
+
+class SimulationCase(NamedTuple):
+    """One trajectory to roll out: its stored arrays (``world_pos`` [T, N, d], ``mesh_pos``,
+    ``node_type``, ...) and its static graph."""
+
+    trajectory: dict
+    graph: StaticGraph
 
 
 @torch.no_grad()
@@ -46,8 +54,8 @@ def advanced(builder: GraphBuilder, x: torch.Tensor, x_next: torch.Tensor, delta
 
 
 @torch.no_grad()
-def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: list[MeshTopology],
-                 contact_radius: float | list[float], num_steps: int | None = None, predict_delta: Callable | None = None) -> tuple[list[np.ndarray], float]:
+def rollout_many(simulator: LearnedSimulator | None, cases: list[SimulationCase], num_steps: int | None = None,
+                 predict_delta: Callable | None = None) -> tuple[list[np.ndarray], float]:
     """Roll several trajectories out together, one batch per step (each until its own end).
 
     The graphs' static part is built once (:class:`~sgunet.graph.builder.GraphBuilder`) and
@@ -55,16 +63,16 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
     pooled levels are rebuilt there. A trajectory that has ended stays frozen in the batch.
     Returns the predicted positions [T_g, N_g, d] of each and the wall time per step of the batch (s;
     the static part's set-up, once per trajectory, not counted).
-    ``contact_radius``: one radius or one per trajectory; ``predict_delta(batch)`` overrides the
+    ``predict_delta(batch)`` overrides the
     simulator (used to check the evaluator with the true Delta x; without a simulator its batches
     hold the history columns)."""
     if predict_delta is None:
         simulator.eval()
     device = simulator.device if simulator is not None else torch.device("cpu")
     history = simulator.history if simulator is not None else True  # predict_delta alone: give it everything
-    radii = list(contact_radius) if np.ndim(contact_radius) else [contact_radius] * len(trajs)
+    trajs = [c.trajectory for c in cases]
     lengths = [len(t["world_pos"]) - 1 if num_steps is None else min(num_steps, len(t["world_pos"]) - 1) for t in trajs]
-    graph = GraphBuilder(topos, [t["mesh_pos"].astype(np.float64) for t in trajs], radii, device)
+    graph = GraphBuilder([c.graph for c in cases], device)
     worlds = [torch.from_numpy(t["world_pos"].astype(np.float64)) for t in trajs]
     node_steps = torch.cat([torch.full((n,), length) for n, length in zip(graph.num_mesh, lengths)]).to(device)
 
@@ -85,10 +93,10 @@ def rollout_many(simulator: LearnedSimulator | None, trajs: list[dict], topos: l
     return [stacked[: n + 1, lo:hi] for n, lo, hi in zip(lengths, bounds[:-1], bounds[1:])], wall
 
 
-def rollout(simulator: LearnedSimulator | None, traj: dict, topo: MeshTopology, contact_radius: float,
-            num_steps: int | None = None, predict_delta: Callable | None = None) -> tuple[np.ndarray, float]:
+def rollout(simulator: LearnedSimulator | None, case: SimulationCase, num_steps: int | None = None,
+            predict_delta: Callable | None = None) -> tuple[np.ndarray, float]:
     """Predicted positions [T, N, d] of one trajectory and the wall time per step (s)."""
-    (pred,), wall = rollout_many(simulator, [traj], [topo], contact_radius, num_steps, predict_delta)
+    (pred,), wall = rollout_many(simulator, [case], num_steps, predict_delta)
     return pred, wall
 
 
@@ -97,16 +105,26 @@ def scored_nodes(topo: MeshTopology) -> np.ndarray:
     return topo.node_type != OBSTACLE
 
 
-def score_rollout(traj: dict, topo: MeshTopology, pred: np.ndarray, wall: float, keep_prediction: bool = False) -> dict:
-    """Scores of a rollout ``pred`` [T, N, d] of ``traj``: ``rmse_all``, ``rmse_<h>``, the same RMSE of
-    the trivial predictors (``rest_rmse_all``, ``follow_rmse_all``) and the learned/trivial ratios,
+def scored_edges(topo: MeshTopology) -> np.ndarray:
+    """Mesh edges [2, E] whose strain counts in the shape score: each cell edge once, both ends scored."""
+    mm = topo.mm[:, topo.mm[0] < topo.mm[1]]
+    keep = scored_nodes(topo)
+    return mm[:, keep[mm[0]] & keep[mm[1]]]
+
+
+def score_rollout(case: SimulationCase, pred: np.ndarray, wall: float, keep_prediction: bool = False) -> dict:
+    """Scores of a rollout ``pred`` [T, N, d] of ``case``: ``rmse_all``, ``rmse_<h>``, the same RMSE of
+    the trivial predictors (``rest_rmse_all``, ``follow_rmse_all``) and the learned/trivial ratios
+    (None where the trivial one is exact), the shape scores of :func:`~.metrics.strain_scores`,
     the RMSE per step (``rmse_per_step`` [T-1]), timings; ``prediction`` if ``keep_prediction``."""
+    traj = case.trajectory
     truth = traj["world_pos"][: len(pred)].astype(np.float64)
-    mask = scored_nodes(topo)
+    mask = scored_nodes(case.graph.topology)
     out = rollout_rmse(pred, truth, mask)
     out.update(baseline_rmse(traj, mask, len(pred)))
-    out["rmse_vs_rest"] = out["rmse_all"] / max(out["rest_rmse_all"], 1e-30)
-    out["rmse_vs_follow"] = out["rmse_all"] / max(out["follow_rmse_all"], 1e-30)
+    out["rmse_vs_rest"] = ratio(out["rmse_all"], out["rest_rmse_all"])
+    out["rmse_vs_follow"] = ratio(out["rmse_all"], out["follow_rmse_all"])
+    out.update(strain_scores(pred, truth, case.graph.rest, scored_edges(case.graph.topology)))
     out["rollout_s_per_step"] = wall
     fea = traj.get("attrs", {}).get("wall_time")
     if fea:

@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from ..graph.batch import GraphBatch
-from ..graph.records import EDGE_SETS
+from ..graph.records import EDGE_SETS, ModelInputs
 
 
 class Normalizer(nn.Module):
@@ -62,9 +62,9 @@ class GraphNormalizers(nn.Module):
         self.target_mesh = Normalizer(sizes["out"])
         self.target_elem = Normalizer(sizes["out"])
 
-    def inputs(self, batch: GraphBatch, accumulate: bool = False, edge_attr: dict | None = None) -> dict:
+    def inputs(self, batch: GraphBatch, accumulate: bool = False, edge_attr: dict | None = None) -> ModelInputs:
         """Normalised x_mesh [N, F_M], x_elem [C, F_E] and edge_attr {set: [E, F]} of a batch
         (``edge_attr``: raw edge features to use instead of the batch's, e.g. with derived columns)."""
         edge_attr = edge_attr or {k: es.features for k, es in batch.edge_sets.items()}
-        return {"x_mesh": self.mesh(batch.x_mesh, accumulate), "x_elem": self.elem(batch.x_elem, accumulate),
-                "edge_attr": {k: self.edges[k](f, accumulate) for k, f in edge_attr.items()}}
+        return ModelInputs(self.mesh(batch.x_mesh, accumulate), self.elem(batch.x_elem, accumulate),
+                           {k: self.edges[k](f, accumulate) for k, f in edge_attr.items()})

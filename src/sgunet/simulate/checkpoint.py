@@ -8,6 +8,7 @@ from pathlib import Path
 import torch
 
 from ..atomic import atomic_write
+from ..config import ModelConfig, known_keys, model_config
 
 
 class CheckpointError(ValueError):
@@ -39,13 +40,15 @@ def load_checkpoint(path: str | Path) -> dict:
     return state
 
 
-def check_same_model(checkpoint: dict, model_cfg: dict, source: str, purpose: str) -> None:
+def check_same_model(checkpoint: dict, model_cfg: ModelConfig, source: str, purpose: str) -> None:
     """Raise naming the ``model.*`` keys in which ``checkpoint``'s config differs from ``model_cfg``
-    (a resume or a warm start needs the very model; ``purpose`` ends the message)."""
-    own = checkpoint["config"]["model"]
-    differ = sorted(k for k in set(model_cfg) | set(own) if model_cfg.get(k) != own.get(k))
+    (a resume or a warm start needs the very model; ``purpose`` ends the message). Keys a
+    checkpoint did not record count with their defaults."""
+    own = model_config(known_keys(checkpoint["config"])["model"]).architecture()
+    here = model_config(model_cfg).architecture()
+    differ = sorted(k for k in set(here) | set(own) if here.get(k) != own.get(k))
     if differ:
-        detail = ", ".join(f"model.{k} {own.get(k)!r} in the checkpoint, {model_cfg.get(k)!r} here" for k in differ)
+        detail = ", ".join(f"model.{k} {own.get(k)!r} in the checkpoint, {here.get(k)!r} here" for k in differ)
         raise CheckpointError(f"{source}: trained with another model config ({detail}); {purpose}")
 
 

@@ -1,20 +1,25 @@
-"""Training samples (trajectory, t) from an HDF5 data set, with static graph topology and DFS
-pooling hierarchy built once per trajectory and cached (learning side: it builds graphs)."""
+"""Trajectories of an HDF5 data set as graphs: each trajectory's static graph (topology, DFS pooling
+hierarchy, contact radius) built once and cached, its rollout cases, and training samples
+(trajectory, t) with the training noise."""
 from __future__ import annotations
 
 from collections import OrderedDict
+from pathlib import Path
 
 import numpy as np
 import torch
 
 import scipy.sparse as sp
 
+from ..config import RunConfig
 from ..data.splits import select_fraction
 from ..data.storage import DataError, TrajectoryStore
 from ..graph.batch import GraphBatch
 from ..graph.builder import build_batch
-from ..graph.hetero import KINEMATIC_TYPES, MeshTopology, build_topology
+from ..graph.features import KINEMATIC_TYPES
+from ..graph.hetero import MeshTopology, StaticGraph, build_topology
 from ..mesh import mean_edge_length
+from .rollout import SimulationCase
 
 
 def _nbytes(traj: dict) -> int:
@@ -23,7 +28,7 @@ def _nbytes(traj: dict) -> int:
 
 class TrajectoryDataset(torch.utils.data.Dataset):
     """Items are ``(sample_index, noise_seed)`` pairs, or lists of them (one training batch, as
-    :class:`StepBatchSampler` draws them) -> :class:`~sgunet.graph.batch.GraphBatch`.
+    :class:`sgunet.train.samples.StepBatchSampler` draws them) -> :class:`~sgunet.graph.batch.GraphBatch`.
 
     Args:
         root: data set folder; split: split name; ratios: pooling ratio per GUnet stage (``[]`` for MGN).
@@ -116,6 +121,19 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             self.trajectory(k)
         return self._topo[k]
 
+    def dimension(self) -> int:
+        """Spatial dimension d of the stored trajectories (``meta.json``'s ``dim``, else the first one's ``mesh_pos``)."""
+        dim = self.store.meta.get("dim")
+        return int(dim) if dim is not None else int(self.trajectory(0)["mesh_pos"].shape[-1])
+
+    def static_graph(self, k: int) -> StaticGraph:
+        """Trajectory k's static graph: topology, rest positions and contact radius."""
+        return StaticGraph(self.topology(k), self.trajectory(k)["mesh_pos"].astype(np.float64), self.radius(k))
+
+    def case(self, k: int) -> SimulationCase:
+        """Trajectory k with its static graph, as a rollout takes it."""
+        return SimulationCase(self.trajectory(k), self.static_graph(k))
+
     def locate(self, index: int) -> tuple[int, int]:
         """Sample ``index`` -> (kept trajectory k, time step t)."""
         k = int(np.searchsorted(self.offsets, index, side="right") - 1)
@@ -168,10 +186,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         previous = None if not self.history else [
             self.previous_state(k, t) if previous is None or previous[n] is None else previous[n]
             for n, (k, t) in enumerate(located)]
-        return build_batch([self.topology(k) for k in ks],
-                           [self.trajectory(k)["mesh_pos"].astype(np.float64) for k in ks], states,
-                           [self.trajectory(k)["world_pos"][t + 1].astype(np.float64) for k, t in located],
-                           [self.radius(k) for k in ks], previous)
+        return build_batch([self.static_graph(k) for k in ks], states,
+                           [self.trajectory(k)["world_pos"][t + 1].astype(np.float64) for k, t in located], previous)
 
     def previous_state(self, k: int, t: int, noise_seed: int | None = None) -> np.ndarray | None:
         """The stored x^{t-1} of trajectory k (x^0 at t = 0) for the history inputs (None without
@@ -193,20 +209,12 @@ class TrajectoryDataset(torch.utils.data.Dataset):
                              [self.previous_state(k, t, seed) for (k, t), (_, seed) in zip(located, items)])
 
 
-class StepBatchSampler(torch.utils.data.Sampler):
-    """Batches of ``(index, noise_seed)`` that depend only on (seed, step, rank): a resumed run
-    draws exactly the batches the uninterrupted run would have drawn."""
-
-    def __init__(self, num_samples: int, batch_size: int, seed: int, start_step: int, end_step: int, rank: int = 0):
-        self.num_samples, self.batch_size, self.seed = num_samples, batch_size, seed
-        self.start_step, self.end_step, self.rank = start_step, end_step, rank
-
-    def __len__(self):
-        return max(0, self.end_step - self.start_step)
-
-    def __iter__(self):
-        for step in range(self.start_step, self.end_step):
-            rng = np.random.default_rng([self.seed, step, self.rank])
-            idx = rng.integers(0, self.num_samples, self.batch_size)
-            seeds = rng.integers(0, 2 ** 31, self.batch_size)
-            yield [(int(i), int(s)) for i, s in zip(idx, seeds)]
+def dataset_for(cfg: RunConfig, data_dir: str | Path, split: str, **kwargs) -> TrajectoryDataset:
+    """The data set of ``split`` as a config's model and data sections need it (pooling ratios,
+    contact radius, continuity rule, history inputs); ``kwargs`` go to :class:`TrajectoryDataset`
+    (training noise, fraction, explicit items)."""
+    kwargs.setdefault("allow_discontinuous", cfg.data.allow_discontinuous)
+    kwargs.setdefault("cache_mb", cfg.data.cache_mb)
+    kwargs.setdefault("history", cfg.model.history)
+    return TrajectoryDataset(data_dir, split, cfg.model.pooling_ratios, cfg.data.contact_radius,
+                             contact_radius_h=cfg.data.contact_radius_h, **kwargs)

@@ -1,0 +1,132 @@
+"""Every bad input is refused before any work with one line naming the file, field and problem; a
+refused command creates nothing, and a folder that existed before keeps everything it had. Shipped
+models are usable by name, and ratios against an exact trivial predictor read "n/a"."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sgunet.cli import main
+
+from helpers import deepmind_folder, deepmind_traj
+
+FAST = ["model.latent=16", "train.batch_size=2", "train.valid_every=2", "train.valid_trajectories=1"]
+
+
+def run(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+def listing(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): p.stat().st_size for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def plates3d(tmp_path_factory):
+    """A tiny converted 3D data set whose plates never move (every trivial predictor is exact)."""
+    from sgunet.data.formats import convert
+
+    root = tmp_path_factory.mktemp("d3")
+    still = [deepmind_traj(still=True), deepmind_traj(still=True)]
+    convert(deepmind_folder(root / "src", trajs=still), root / "data", "deepmind")
+    return root / "data"
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["generate", "deformable_plate", "--num", "0"], "--num must be at least 1, got 0"),
+    (["generate", "deformable_plate", "--num", "-1"], "--num must be at least 1, got -1"),
+    (["generate", "deformable_plate", "--num", "2", "--steps", "0"], "--steps must be at least 1"),
+    (["generate", "deformable_plate", "--num", "2", "--options", "{bad"], "--options: not valid JSON"),
+    (["generate", "deformable_plate", "--num", "2", "--options", '{"pool": 3}'],
+     "--options: deformable_plate has no option pool"),
+    (["train", "sgunet_deformable_plate", "--steps", "-5"], "train.steps must be at least 1, got -5"),
+    (["train", "sgunet_deformable_plate", "--steps", "0"], "train.steps must be at least 1, got 0"),
+    (["train", "sgunet_deformable_plate", "--fraction", "0"], "train.fraction must be at least 1, got 0"),
+    (["train", "sgunet_deformable_plate", "--minutes", "-1"], "train.minutes must be positive, got -1"),
+    (["train", "sgunet_deformable_plate", "train.batch_size=0"], "train.batch_size must be at least 1"),
+    (["train", "sgunet_deformable_plate", "model.latent=wide"], "config key 'model.latent' must be an integer"),
+    (["finetune", "sgunet_deformable_plate", "--pretrained", "no-such-model"],
+     "no-such-model: neither a run folder, a .pt file nor a shipped model (shipped: abcd-mini"),
+    (["finetune", "sgunet_deformable_plate", "--pretrained", "abcd-mini", "--l2sp", "-1"], "--l2sp must not be negative"),
+])
+def test_bad_numbers_and_options_are_refused_before_any_work(plate_data, tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    data = [] if argv[0] == "generate" else ["--data", str(plate_data)]
+    code, _, err = run([*argv, *data, "--out", str(out)], capsys)
+    assert code == 2 and message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["train", "finetune"])
+def test_a_2d_config_on_3d_data_is_one_line_and_leaves_nothing(plates3d, tmp_path, capsys, command):
+    extra = ["--pretrained", "abcd-mini"] if command == "finetune" else []
+    code, _, err = run([command, "sgunet_deformable_plate", *FAST, *extra, "--data", str(plates3d),
+                        "--out", str(tmp_path / "r")], capsys)
+    assert code == 2 and "model.dim is 2 but" in err and "holds 3D trajectories" in err
+    assert "Traceback" not in err and not (tmp_path / "r").exists()
+
+
+def test_a_2d_run_evaluated_on_3d_data_is_one_line(plate_data, plates3d, tmp_path, capsys):
+    run(["train", "sgunet_deformable_plate", *FAST, "--data", str(plate_data), "--out", str(tmp_path / "r"),
+         "--steps", "2"], capsys)
+    before = listing(tmp_path / "r")
+    code, _, err = run(["evaluate", str(tmp_path / "r"), "--data", str(plates3d)], capsys)
+    assert code == 2 and "model.dim is 2 but" in err and "Traceback" not in err
+    code, _, err = run(["evaluate", str(tmp_path / "r"), "--data", str(plate_data), "--batch", "0"], capsys)
+    assert code == 2 and "--batch must be at least 1" in err
+    assert listing(tmp_path / "r") == before
+
+
+def test_a_refused_resume_or_extension_keeps_everything(plate_data, tmp_path, capsys):
+    run_dir = tmp_path / "r"
+    assert run(["train", "sgunet_deformable_plate", *FAST, "--data", str(plate_data), "--out", str(run_dir),
+                "--steps", "2"], capsys)[0] == 0
+    before = listing(run_dir)
+    code, _, err = run(["train", "sgunet_deformable_plate", *FAST, "--data", str(plate_data), "--out", str(run_dir),
+                        "--steps", "-1", "--resume"], capsys)
+    assert code == 2 and listing(run_dir) == before
+    code, _, err = run(["train", "sgunet_deformable_plate", *FAST, "model.latent=8", "--data", str(plate_data),
+                        "--out", str(run_dir), "--steps", "4", "--resume"], capsys)
+    assert code == 2 and "model.latent 16 in the checkpoint, 8 here" in err and listing(run_dir) == before
+    data_before = listing(plate_data)
+    code, _, err = run(["generate", "deforming_plate", "--num", "1", "--out", str(plate_data)], capsys)
+    assert code == 2 and "holds 'deformable_plate'" in err and listing(plate_data) == data_before
+
+
+def test_ratios_against_an_exact_trivial_predictor_read_na(plates3d, tmp_path, capsys):
+    from sgunet.simulate.metrics import mean_std, ratio, shown
+
+    assert ratio(1.0, 0.0) is None and ratio(1.0, 2.0) == 0.5
+    assert mean_std([None, None]) == {"mean": None, "std": None, "n": 0}
+    assert mean_std([None, 2.0, 4.0])["mean"] == 3.0 and shown(None) == "n/a"
+    cfg = ["model.latent=8", "train.valid_every=1", "train.valid_trajectories=1", "train.batch_size=1"]
+    assert run(["train", "sgunet_deforming_plate", *cfg, "model.ratios=[2]", "--data", str(plates3d),
+                "--out", str(tmp_path / "r3"), "--steps", "1"], capsys)[0] == 0
+    code, out, err = run(["evaluate", str(tmp_path / "r3"), "--data", str(plates3d)], capsys)
+    assert code == 0, err
+    rows = {line.split()[0]: line for line in out.splitlines()}
+    assert "n/a" in rows["rmse_vs_rest"] and "n/a" in rows["rmse_vs_follow"]
+    assert "e+" not in rows["rmse_vs_rest"]
+
+
+def test_shipped_models_are_listed_and_usable_by_name(plates3d, tmp_path, capsys):
+    code, out, _ = run(["models", "--json"], capsys)
+    models = {m["name"]: m for m in json.loads(out)}
+    assert code == 0 and "abcd-mini" in models and models["abcd-mini"]["summary"]
+    assert not models["abcd-mini"]["summary"].startswith("#")
+    code, out, _ = run(["models"], capsys)
+    assert code == 0 and out.startswith("abcd-mini") or "abcd-mini" in out
+    code, out, err = run(["evaluate", "abcd-mini", "--data", str(plates3d), "--json"], capsys)
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["num_trajectories"] == 2 and np.isfinite(result["summary"]["rmse_all"]["mean"])
+    checkpoint = models["abcd-mini"]["path"]
+    code, _, err = run(["evaluate", checkpoint, "--data", str(plates3d), "--out", str(tmp_path / "e.json")], capsys)
+    assert code == 0 and json.loads((tmp_path / "e.json").read_text())["num_trajectories"] == 2
+    code, _, err = run(["render", "abcd-mini", "--data", str(plates3d), "--out", str(tmp_path / "pic")], capsys)
+    assert code == 0 and (tmp_path / "pic.png").exists(), err
