@@ -1,8 +1,8 @@
-"""The README's engine summary, made from the committed benchmark JSONs (never typed): the learned
+"""The engine summary of docs/performance.md, made from the committed benchmark JSONs (never typed): the learned
 rollout against our FEA with the bound that FLOPs and the machine's matrix-product rate set, the
 training step against the first version's, DFS pooling against SciPy, what keeping freed host
 memory saves a large rollout after a small one. Rewrites the block between
-``<!-- engine:start -->`` and ``<!-- engine:end -->`` of README.md.
+``<!-- engine:start -->`` and ``<!-- engine:end -->`` of docs/performance.md.
 
 Usage: python benchmarks/readme_summary.py"""
 import json
@@ -139,7 +139,7 @@ def main() -> None:
     train_avx2, rollout_avx2 = RESULTS / "bench_train_step_avx2.json", RESULTS / "bench_rollout_vs_fea_avx2.json"
     if train_avx2.exists() and rollout_avx2.exists():
         lines += no_native_bf16_lines(train_avx2, rollout_avx2)
-    readme = Path("README.md")
+    readme = Path("docs/performance.md")
     head, rest = readme.read_text().split("<!-- engine:start -->")
     _, tail = rest.split("<!-- engine:end -->")
     readme.write_text(head + "<!-- engine:start -->\n" + "\n".join(lines) + "\n<!-- engine:end -->" + tail)

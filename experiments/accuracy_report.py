@@ -312,7 +312,7 @@ def main(spec_path="experiments/accuracy.yaml"):
 
 
 def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
-    """Summary lines for README.md, made from the run JSONs (never typed)."""
+    """Summary lines for docs/accuracy.md, made from the run JSONs (never typed)."""
     spec = load_spec(spec_path)
     out = Path(spec["out"])
     runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
@@ -372,8 +372,8 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
     return lines
 
 
-def update_readme() -> None:
-    readme = Path("README.md")
+def update_doc() -> None:
+    readme = Path("docs/accuracy.md")
     text = readme.read_text()
     start, end = "<!-- accuracy:start -->", "<!-- accuracy:end -->"
     head, rest = text.split(start)
@@ -393,8 +393,8 @@ def record_long(run_dir: str, out: str = "results/accuracy") -> None:
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    if "--readme" in args:
-        update_readme()
+    if "--doc" in args:
+        update_doc()
         sys.exit(0)
     if "--long" in args:
         i = args.index("--long")

@@ -1,20 +1,23 @@
 name: pretrain
 description: >
-  Pre-training of SguNet (sgunet_abcd.yaml) and MGN (mgn_abcd.yaml) on ABCD-mini, our scaled-down
-  ABCD: 450 pair simulations (405/22/23) from a pool of 40 procedural base geometries, element size
-  0.2 (a few hundred to ~1,000 vertices per pair, vs the paper's 4,445), 20 load steps. Scaled down:
-  800 training steps at the paper's batch sizes (4 and 2); the paper trains 1M steps on 20,000 simulations.
+  Pre-training of SguNet (sgunet_abcd) and MGN (mgn_abcd) on ABCD-mini: 1,100 pair simulations
+  (990 / 55 / 55) from a pool of 200 procedural base geometries at the scenario's default element
+  size (0.15: about 700-1,400 vertices per pair; the paper's ABCD: 4,445), 20 load steps, the
+  continuity rule on. The 2D plate's recipe (warm-up and cosine LR from 1e-3 to 1e-5, no x^t - x^0
+  node features) at the configs' batch sizes (4 and 2) for a time budget of 4 core-hours per model,
+  the LR schedule ending with the budget. Scaled down: the paper trains 1M steps on 20,000 pairs.
 command: sgunet experiment experiments/pretrain.yaml
-data: data/abcd_mini
-generate: {scenario: abcd, splits: {train: 405, valid: 22, test: 23}, seed: 0, options: {pool_size: 40, element_size: 0.2}}
+data: data/abcd_v2
+generate: {scenario: abcd, splits: {train: 990, valid: 55, test: 55}, seed: 2, options: {pool_size: 200}}
 out: results/pretrain
 runs_dir: runs/pretrain
 reshuffle: false
-steps: 800
-overrides: [train.valid_every=200, train.valid_trajectories=8, train.checkpoint_every=100, train.log_every=50,
-            train.lr=3.0e-4, train.lr_final=3.0e-5]
-evaluate: [valid, train]
-evaluate_limit: 22
+steps: 200000
+overrides: [train.minutes=240, train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
+            model.node_displacement=false, train.valid_every=500, train.valid_trajectories=10,
+            train.checkpoint_every=250, train.log_every=50]
+evaluate: [valid, test, train]
+evaluate_limit: 55
 models: {sgunet: sgunet_abcd, mgn: mgn_abcd}
 grid:
   - {models: [sgunet, mgn], methods: [scratch], fractions: [1], seeds: [0]}

@@ -1,47 +1,103 @@
-"""Write the shipped pre-trained checkpoint (model + normalisers + config, no optimizer state) and
-its model card from a finished pre-training run.
+"""Ship a trained model: its best checkpoint without optimiser state as
+``src/sgunet/pretrained/NAME.pt`` and a model card ``NAME.md`` (what it is, the data and the
+commands that regenerate both, training steps, wall time, machine, and its scores on freshly
+generated data next to the trivial predictors). Every number on the card is read from the run's
+``summary.json`` or measured here; ``NAME.json`` keeps them for reports.
 
-Usage: python experiments/ship_pretrained.py [RUN_JSON] [NAME]
-  defaults: results/pretrain/runs/sgunet_scratch_f1_s0.json, abcd-mini
+Usage: python experiments/ship_pretrained.py NAME RUN_DIR --data-command CMD --train-command CMD
+           --fresh DIR --fresh-command CMD [--what TEXT] [--split test]
 """
+import argparse
 import json
-import sys
+import platform
+import time
 from pathlib import Path
 
+import torch
+
+from sgunet.config import RunConfig, known_keys
 from sgunet.models import build_model, parameter_count
 from sgunet.simulate.checkpoint import load_checkpoint, save_checkpoint
+from sgunet.simulate.evaluate import evaluate_run
+from sgunet.simulate.metrics import shown
 from sgunet.simulate.shipped import PRETRAINED_DIR
+
+LIMIT_MB = 10.0
+
+
+def machine() -> str:
+    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                if ln.startswith("model name")), platform.processor()) if Path("/proc/cpuinfo").exists() else platform.processor()
+    return f"{cpu}, PyTorch {torch.__version__}"
+
+
+def scores_line(summary: dict, key: str) -> str:
+    return f"{shown(summary[key]['mean'], '.4g')} ± {shown(summary[key]['std'], '.2g')}"
 
 
 def main():
-    run_json = Path(sys.argv[1] if len(sys.argv) > 1 else "results/pretrain/runs/sgunet_scratch_f1_s0.json")
-    name = sys.argv[2] if len(sys.argv) > 2 else "abcd-mini"
-    result = json.loads(run_json.read_text())
-    ckpt_path = Path("runs/pretrain") / result["id"] / "best.pt"
-    state = load_checkpoint(ckpt_path)
-    PRETRAINED_DIR.mkdir(parents=True, exist_ok=True)
-    out = PRETRAINED_DIR / f"{name}.pt"
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("name")
+    p.add_argument("run", type=Path, help="run folder with summary.json and best.pt")
+    p.add_argument("--data-command", required=True, help="the command that generates the training data")
+    p.add_argument("--train-command", required=True, help="the command that trained the run")
+    p.add_argument("--fresh", type=Path, required=True, help="freshly generated data set to score on")
+    p.add_argument("--fresh-command", required=True, help="the command that generated --fresh")
+    p.add_argument("--split", default="test")
+    p.add_argument("--what", default="", help="one line: what the model is for")
+    args = p.parse_args()
+    summary = json.loads((args.run / "summary.json").read_text())
+    state = load_checkpoint(args.run / "best.pt")
+    cfg = RunConfig.from_dict(known_keys(state["config"]))
+    out = PRETRAINED_DIR / f"{args.name}.pt"
     save_checkpoint(out, {"config": state["config"], "model": state["model"], "step": state["step"],
                           "best_valid": state["best_valid"], "history": state["history"]})
-    cfg = state["config"]
-    scores = result["scores"]
-    card = [f"# Pre-trained checkpoint `{name}`", "",
-            f"Written by `python experiments/ship_pretrained.py {run_json}` from `{ckpt_path}` "
-            f"(best validation step {state['step']}).", "",
-            f"- model: {cfg['model']['type']} ({cfg.get('name')}), {parameter_count(build_model(cfg['model'])):,} parameters, "
-            f"latent {cfg['model']['latent']}, config `{json.dumps(cfg['model'])}`",
-            f"- data: {result['data']} — ABCD-mini, {result['train_trajectories']} training trajectories "
-            "(see results/pretrain/table.md and experiments/pretrain.yaml)",
-            f"- training: {result['steps']} steps, seed {result['seed']}, batch {cfg['train']['batch_size']}, "
-            f"lr {cfg['train']['lr']} -> {cfg['train']['lr_final']}",
-            f"- rollout RMSE (20 steps, all steps): validation {scores['valid']['rmse_all']['mean']:.4g} ± "
-            f"{scores['valid']['rmse_all']['std']:.2g} (n={scores['valid']['rmse_all']['n']}), train "
-            f"{scores['train']['rmse_all']['mean']:.4g} ± {scores['train']['rmse_all']['std']:.2g} "
-            f"(n={scores['train']['rmse_all']['n']})",
-            f"- file size: {out.stat().st_size / 1e6:.1f} MB", "",
-            f"Use: `sgunet finetune CONFIG --pretrained {name} --mapping uniform --data DIR --out RUN`.", ""]
-    (PRETRAINED_DIR / f"{name}.md").write_text("\n".join(card))
-    print(out, out.stat().st_size)
+    size_mb = out.stat().st_size / 2 ** 20
+    if size_mb > LIMIT_MB:
+        out.unlink()
+        raise SystemExit(f"{out}: {size_mb:.1f} MB, over the {LIMIT_MB} MB a shipped model may have")
+    t0 = time.perf_counter()
+    fresh = evaluate_run(out, args.fresh, args.split, device="cpu")
+    s = fresh["summary"]
+    params = parameter_count(build_model(cfg.model))
+    core_hours = summary["wall_time_s"] / 3600
+    headline = (f"{args.what} {cfg.model.type} ({cfg.name}), {params:,} parameters, trained {summary['steps']:,} steps "
+                f"({core_hours:.1f} core-hours) on {summary['train_trajectories']} trajectories: on "
+                f"{fresh['num_trajectories']} freshly generated ones {shown(s['rmse_vs_rest']['mean'])}× the rest "
+                f"predictor, {shown(s['rmse_vs_follow']['mean'])}× rigid follow.").strip()
+    card = [f"# Shipped model `{args.name}`", "", headline, "",
+            "## What it is",
+            f"- model: `{cfg.name}`, {params:,} parameters, config `{json.dumps(state['config']['model'])}`",
+            f"- training data: `{args.data_command}` ({summary['train_trajectories']} training, "
+            f"{summary['valid_trajectories']} validation trajectories)",
+            f"- training: `{args.train_command}`: {summary['steps']:,} steps at batch {cfg.train.batch_size}, seed "
+            f"{summary['seed']}, lr {cfg.train.lr} -> {cfg.train.final_lr} ({cfg.train.lr_schedule}), stopped by "
+            f"{summary['stopped_by']}, {summary['wall_time_s'] / 60:.0f} min of wall time on {summary['device']} in "
+            f"{summary['precision_ran']} ({machine()})",
+            f"- checkpoint: the best validation step, {state['step']:,} (validation rollout RMSE "
+            f"{state['best_valid']:.4g}); {size_mb:.1f} MB", "",
+            f"## Scores on fresh data (`{args.fresh_command}`, split {args.split}, {fresh['num_trajectories']} trajectories)",
+            "", "| | learned | every node at rest | rigid follow of the obstacle |", "|---|---|---|---|",
+            f"| rollout RMSE | {scores_line(s, 'rmse_all')} | {scores_line(s, 'rest_rmse_all')} | "
+            f"{scores_line(s, 'follow_rmse_all')} |",
+            f"| × the learned RMSE | 1 | {scores_line(s, 'rmse_vs_rest')} | {scores_line(s, 'rmse_vs_follow')} |",
+            f"| mesh-edge strain error | {scores_line(s, 'strain_rmse')} | {scores_line(s, 'true_strain_rms')} | "
+            f"{scores_line(s, 'true_strain_rms')} |", "",
+            "(The × row is the learned RMSE over each trivial predictor's, per trajectory, averaged; both trivial "
+            "predictors keep the rest shape, so their strain error is the RMS of the true strains: "
+            f"the learned rollout's is {shown(s['strain_vs_true']['mean'])}× that.) Scored in "
+            f"{time.perf_counter() - t0:.0f} s on a CPU.", "",
+            f"Use: `sgunet evaluate {args.name} --data DIR`, `sgunet render {args.name} --data DIR --out PICTURE`, "
+            f"`sgunet finetune CONFIG --pretrained {args.name} --mapping uniform --data DIR --out RUN`.", ""]
+    (PRETRAINED_DIR / f"{args.name}.md").write_text("\n".join(card))
+    record = {"name": args.name, "headline": headline, "run_summary": {k: summary[k] for k in (
+        "steps", "wall_time_s", "stopped_by", "train_trajectories", "valid_trajectories", "best_valid_rmse", "history",
+        "device", "precision_ran")}, "fresh": {"command": args.fresh_command, "split": args.split,
+        "num_trajectories": fresh["num_trajectories"], "summary": s, "rmse_per_step": fresh["rmse_per_step"]},
+        "data_command": args.data_command, "train_command": args.train_command, "machine": machine(), "size_mb": size_mb}
+    Path("results", "shipped").mkdir(parents=True, exist_ok=True)
+    Path("results", "shipped", f"{args.name}.json").write_text(json.dumps(record, indent=2))
+    print(headline)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
-"""Print the README summary of the experiments from their run JSONs (no number typed by hand).
+"""The summary of the transfer experiments from their run JSONs (no number typed by hand).
 
-Usage: python experiments/summary.py [--readme]   (--readme rewrites README.md between its markers)"""
+Usage: python experiments/summary.py [--root results] [--doc FILE]
+  --root: where the experiments' results are (results/first_round: the first round's)
+  --doc: rewrite FILE between its ``<!-- experiments:start/end -->`` markers instead of printing"""
 import contextlib
 import io
 import json
@@ -20,8 +22,11 @@ PAPER_T3 = {("mgn", "scratch"): (0.007058, 0.007068, 0.007477), ("mgn", "first-n
             ("sgunet", "uniform"): (0.006173, 0.006140, 0.006272)}
 
 
+ROOT = Path("results")
+
+
 def load(name):
-    return [json.loads(p.read_text()) for p in sorted(Path("results", name, "runs").glob("*.json"))]
+    return [json.loads(p.read_text()) for p in sorted((ROOT / name / "runs").glob("*.json"))]
 
 
 def cell(runs, model, method, fraction, tag=""):
@@ -62,7 +67,7 @@ def improvements(runs, paper, fractions):
 
 
 def trivial(name):
-    path = Path("results", name, "trivial_baselines.json")
+    path = ROOT / name / "trivial_baselines.json"
     if path.exists():
         b = json.loads(path.read_text())["mean_over_seeds"]
         print(f"\nPredictors that learn nothing, on the same test trajectories (experiments/trivial_baselines.py): "
@@ -73,7 +78,7 @@ def grid_section(name, title, paper, fractions):
     """Table, gains over scratch and trivial baselines of one grid; returns its runs."""
     runs = load(name)
     if runs:
-        print(f"\n**{title}** (results/{name}/table.md)")
+        print(f"\n**{title}** ({ROOT / name / 'table.md'})")
         table(runs, paper, fractions)
         print()
         improvements(runs, paper, fractions)
@@ -91,7 +96,7 @@ def main():
     t2 = grid_section("table2", "Table 2, 2D deformable plate", PAPER_T2, (1, 8, 16))
     grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8))
     ab = load("ablations")
-    print("\n**Ablations, 2D plate at 1/16** (results/ablations/table.md)\n")
+    print(f"\n**Ablations, 2D plate at 1/16** ({ROOT / 'ablations' / 'table.md'})\n")
     if ab:
         on, off = cell(ab, "sgunet", "uniform", 16, "l2sp"), cell(t2, "sgunet", "uniform", 16)
         print(f"- L2-SP, SguNet FT-Uniform: lambda = 1e-3 {mean_std(on)} vs lambda = 0 {mean_std(off)}")
@@ -101,20 +106,22 @@ def main():
               f"{mean_std(pooled)} vs {mean_std(flat)}")
 
 
-def update_readme():
+def update_doc(doc: Path):
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         main()
-    readme = Path("README.md")
-    text = readme.read_text()
+    text = doc.read_text()
     start, end = "<!-- experiments:start -->", "<!-- experiments:end -->"
     head, rest = text.split(start)
     _, tail = rest.split(end)
-    block = (f"{start}\nOutput of `python experiments/summary.py` (test rollout RMSE from the best-validation "
+    block = (f"{start}\nOutput of `python experiments/summary.py --root {ROOT}` (test rollout RMSE from the best-validation "
              f"checkpoint, mean ± std over seeds; paper values beside ours — different data and units, so only the "
              f"orderings compare):\n\n{buf.getvalue().strip()}\n{end}")
-    readme.write_text(head + block + tail)
+    doc.write_text(head + block + tail)
 
 
 if __name__ == "__main__":
-    update_readme() if "--readme" in sys.argv else main()
+    args = sys.argv[1:]
+    if "--root" in args:
+        ROOT = Path(args[args.index("--root") + 1])
+    update_doc(Path(args[args.index("--doc") + 1])) if "--doc" in args else main()

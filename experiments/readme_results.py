@@ -1,0 +1,78 @@
+"""The README's short results summary, made from committed result files (never typed): the shipped
+models on fresh data, the demo, the 2D accuracy study's 30-minute recipe and the transfer tables.
+
+Usage: python experiments/readme_results.py   (rewrites README.md between its results markers)"""
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from sgunet.simulate.metrics import shown
+
+START, END = "<!-- results:start -->", "<!-- results:end -->"
+
+
+def shipped() -> list[str]:
+    lines = []
+    for path in sorted(Path("results/shipped").glob("*.json")):
+        r = json.loads(path.read_text())
+        s = r["fresh"]["summary"]
+        lines.append(f"- `{r['name']}` on {r['fresh']['num_trajectories']} freshly generated trajectories: rollout RMSE "
+                     f"{s['rmse_all']['mean']:.4g}, {shown(s['rmse_vs_rest']['mean'])}× the rest predictor, "
+                     f"{shown(s['rmse_vs_follow']['mean'])}× rigid follow, strain error "
+                     f"{shown(s['strain_vs_true']['mean'])}× the true strains "
+                     f"([card](src/sgunet/pretrained/{r['name']}.md)).")
+    return lines
+
+
+def demo() -> list[str]:
+    path = Path("results/demo/results.json")
+    if not path.exists():
+        return []
+    r = json.loads(path.read_text())
+    ev = r["evaluation"]
+    if "fine-tuned" not in ev:
+        return []
+    ft, sc = ev["fine-tuned"]["summary"], ev["scratch"]["summary"]
+    return [f"- Demo ({r['steps']} steps each, {r['generation']['written']} fresh 2D plates): fine-tuned from "
+            f"`abcd-mini` {ft['rmse_all']['mean']:.4g} ({shown(ft['rmse_vs_rest']['mean'])}× rest), from scratch "
+            f"{sc['rmse_all']['mean']:.4g} ({shown(sc['rmse_vs_rest']['mean'])}× rest) "
+            "([report](results/demo/report.md); one seed, a demonstration)."]
+
+
+def accuracy() -> list[str]:
+    runs = [json.loads(p.read_text()) for p in sorted(Path("results/accuracy").glob("pool8n1e3_30min*.json"))]
+    if not runs:
+        return []
+    ratios = np.array([r["test"]["rmse_vs_rest"]["mean"] for r in runs])
+    return [f"- 2D plate, `sgunet_deformable_plate_pool8` trained 30 minutes on one core ({len(runs)} seeds, "
+            f"{runs[0]['train_trajectories']} plates): {ratios.mean():.3f} ± {ratios.std(ddof=1):.3f}× the rest "
+            "predictor on 20 test plates ([study](docs/accuracy.md))."]
+
+
+def transfer(root: str, label: str) -> list[str]:
+    runs = [json.loads(p.read_text()) for p in sorted(Path(root, "table2", "runs").glob("*.json"))]
+    cells = {}
+    for r in runs:
+        cells.setdefault((r["model"], r["method"], r["fraction"]), []).append(r["scores"]["test"]["rmse_all"]["mean"])
+    a, b = np.array(cells.get(("sgunet", "scratch", 16), [])), np.array(cells.get(("sgunet", "uniform", 16), []))
+    if min(len(a), len(b)) < 2:
+        return []
+    p = stats.ttest_ind(a, b, equal_var=False).pvalue
+    return [f"- Transfer, {label}: SguNet at 1/16 of the 2D data, fine-tuned (Uniform) "
+            f"{b.mean():.4g} vs from scratch {a.mean():.4g} ({100 * (a.mean() - b.mean()) / a.mean():+.1f}%, "
+            f"Welch p = {p:.2f}, {len(a)} / {len(b)} seeds) ([experiments](docs/experiments.md))."]
+
+
+def main() -> None:
+    lines = shipped() + demo() + accuracy() + transfer("results", "measured on working models") + \
+        transfer("results/first_round", "first round (400 steps per run, before two fixes)")
+    readme = Path("README.md")
+    head, rest = readme.read_text().split(START)
+    _, tail = rest.split(END)
+    readme.write_text(head + START + "\n" + "\n".join(lines) + "\n" + END + tail)
+
+
+if __name__ == "__main__":
+    main()
