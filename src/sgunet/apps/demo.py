@@ -15,14 +15,14 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 DEMO_SPLITS = {"train": 32, "valid": 4, "test": 8}
-DEMO_STEPS = 1000
+DEMO_STEPS = 600
 CONFIG = "sgunet_deformable_plate"
 PRETRAINED = "abcd-mini"  # pre-trained on ABCD-like CAD pairs (3D), transferred to the 2D plate
 TRAINED_2D = "plate2d"  # a shipped 2D plate model, trained on far more plates for far longer
 ARMS = {"fine-tuned": "fine-tuned from abcd-mini (Uniform)", "scratch": "from scratch"}
 OVERRIDES = ["train.valid_every=100", "train.valid_trajectories=4", "train.log_every=50",
              "train.checkpoint_every=100"]  # the config's training recipe otherwise
-STEPS_PER_S = 3.5  # one CPU core, batch 8, validation included: what the time estimate assumes
+STEPS_PER_S = 2.0  # one CPU core beside the other arm, batch 8, validation included: what the estimate assumes
 
 
 def _train_arm(args: tuple) -> tuple[str, dict]:
