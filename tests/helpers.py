@@ -85,3 +85,15 @@ def deepmind_folder(root, meta=None, splits=("train", "valid", "test"), trajs=No
     return root
 
 
+
+
+def run_cli(argv, capsys):
+    """``sgunet ARGV`` in this process: (exit code, stdout, stderr)."""
+    import pytest
+
+    from sgunet.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err

@@ -7,18 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sgunet.cli import main
-
-from helpers import deepmind_folder, deepmind_traj
+from helpers import deepmind_folder, deepmind_traj, run_cli as run
 
 FAST = ["model.latent=16", "train.batch_size=2", "train.valid_every=2", "train.valid_trajectories=1"]
-
-
-def run(argv, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def listing(folder: Path) -> dict:

@@ -3,16 +3,9 @@ from pathlib import Path
 
 import pytest
 
-from sgunet.cli import main
+from helpers import run_cli as run
 
 FAST = ["model.latent=16", "train.batch_size=2", "train.valid_every=4", "train.valid_trajectories=1"]
-
-
-def run(argv, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def test_info_json(capsys):

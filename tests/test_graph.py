@@ -174,3 +174,21 @@ def test_batch_of_graphs_is_each_graph_offset_and_pooled_as_algorithm_1(plate_da
         np.testing.assert_array_equal(level.edge_map.numpy(), edge_map)
         np.testing.assert_array_equal(level.coarse_edge_index.numpy(), coarse)
         edges, size = coarse, level.num_coarse
+
+
+def test_clamped_edges_can_be_left_out():
+    """``data.clamped_edges: false``: no mesh edge between two clamped nodes and no element edge
+    between two cells whose vertices are all clamped; every other edge stays."""
+    # a strip of four triangles along x; nodes 0, 1, 4, 5 (x = 0 and x = 1) clamped
+    pos = np.array([[0.0, 0], [0, 1], [1, 0], [1, 1], [2, 0], [2, 1]])
+    cells = np.array([[0, 2, 3], [0, 3, 1], [2, 4, 5], [2, 5, 3]])
+    node_type = np.array([3, 3, 3, 3, 0, 0])
+    full = build_topology(pos, cells, node_type)
+    lean = build_topology(pos, cells, node_type, clamped_edges=False)
+    clamped = node_type == 3
+    pairs = lambda e: {tuple(sorted(p)) for p in e.T.tolist()}  # noqa: E731
+    assert pairs(lean.mm) == {p for p in pairs(full.mm) if not (clamped[p[0]] and clamped[p[1]])}
+    assert pairs(lean.mm) == {(2, 4), (2, 5), (3, 5), (4, 5)}
+    # cells 0 and 1 have only clamped vertices: their shared edge goes, the edges to cell 3 stay
+    assert (0, 1) in pairs(full.ee) and pairs(lean.ee) == pairs(full.ee) - {(0, 1)}
+    assert np.array_equal(lean.me, full.me)

@@ -52,11 +52,8 @@ def cmd_models(args: argparse.Namespace) -> int | None:
     from .simulate.shipped import shipped_models
 
     models = shipped_models()
-    if args.json:
-        print(json.dumps(models, indent=2))
-        return
-    for m in models:
-        print(f"{m['name']:16s} {m['size_mb']:5.1f} MB  {m['summary']}\n{'':16s} card: {m['card']}")
+    print(json.dumps(models, indent=2) if args.json else "\n".join(
+        f"{m['name']:16s} {m['size_mb']:5.1f} MB  {m['summary']}\n{'':16s} card: {m['card']}" for m in models))
 
 
 # ------------------------------------------------------------------ data
@@ -156,11 +153,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int | None:
     out = Path(args.out) if args.out else (Path(args.run) / f"eval_{args.split}.json" if Path(args.run).is_dir() else None)
     if out is not None:
         out.write_text(json.dumps(result, indent=2))
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return
-    for k, v in result["summary"].items():
-        print(f"{k:20s} {shown(v['mean'], '.6g')} ± {shown(v['std'], '.2g')}  (n={v['n']})")
+    print(json.dumps(result, indent=2) if args.json else "\n".join(
+        f"{k:20s} {shown(v['mean'], '.6g')} ± {shown(v['std'], '.2g')}  (n={v['n']})" for k, v in result["summary"].items()))
 
 
 def cmd_render(args: argparse.Namespace) -> int | None:
@@ -168,8 +162,9 @@ def cmd_render(args: argparse.Namespace) -> int | None:
     from .data.splits import stored_position
     from .viz.rollouts import render_rollouts
 
-    for p in render_rollouts(args.run, _data_folder(args.data), stored_position(args.data, args.split, args.traj, args.reshuffle), args.out, args.steps,
-                             args.gif, args.vtk, device=args.device, precision=args.precision, compile=args.compile):
+    item = stored_position(args.data, args.split, args.traj, args.reshuffle)
+    for p in render_rollouts(args.run, _data_folder(args.data), item, args.out, args.steps, args.gif, args.vtk,
+                             device=args.device, precision=args.precision, compile=args.compile):
         print(p)
 
 
@@ -343,6 +338,9 @@ def main(argv: list[str] | None = None) -> None:
         _discard_if_new(out, existed)
         print(f"sgunet {args.command}: error: {exc}", file=sys.stderr, flush=True)
         sys.exit(2)
+    except KeyboardInterrupt:  # what was written stays: runs resume with --resume, data sets with the same command
+        print(f"sgunet {args.command}: interrupted; run it again (train: with --resume) to go on", file=sys.stderr)
+        sys.exit(130)
     sys.exit(code or 0)
 
 

@@ -40,7 +40,7 @@ SCHEMA = {
     "paper": {"table1_parameters": INT, "table1_receptive_field": INT},
     "data": {"scenario": TEXT, "contact_radius": NUMBER, "contact_radius_h": (NUMBER, None), "noise_std": NUMBER,
              "noise_draw": ("fixed", "uniform"), "time_noise": INT, "allow_discontinuous": FLAG, "cache_mb": NUMBER, "smooth_noise_std": NUMBER,
-             "smooth_noise_hops": INT, "history_noise_std": NUMBER},
+             "smooth_noise_hops": INT, "history_noise_std": NUMBER, "clamped_edges": FLAG},
     "model": {"type": ("sgunet", "mgn"), "dim": (2, 3), "latent": INT, "hidden_layers": INT, "encoder_steps": INT,
               "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG, "history": FLAG,
               "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement")},
@@ -151,6 +151,7 @@ class DataConfig:
     smooth_noise_std: float = 0.0
     smooth_noise_hops: int = 16
     history_noise_std: float = 0.0
+    clamped_edges: bool = True  # False: no edges among clamped nodes (graph.hetero.build_topology)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from ..atomic import atomic_write_text
 from ..parallel import spawn_pool
 
 log = logging.getLogger(__name__)
+RATIOS = ("rmse_vs_rest", "rmse_vs_follow", "strain_vs_true")  # per-run columns beside the RMSE
 METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "uniform": "Fine-tuned (uni)"}
 
 
@@ -161,6 +162,7 @@ def _fmt(values) -> str:
 
 def summarize(spec_path: str | Path) -> Path:
     """Table (mean ± std, p-values) and plots of the finished runs of a spec; returns the table's path."""
+    from ..simulate.metrics import shown
     from ..viz.render import validation_curves
 
     spec = load_spec(spec_path)
@@ -186,12 +188,14 @@ def summarize(spec_path: str | Path) -> Path:
         label = METHOD_LABELS.get(method, method) + (f" [{tag}]" if tag else "")
         lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
     evaluated = spec.get("evaluate", ["test"])
-    lines += ["", "| run | train traj | best valid (during training) | "
-              + " | ".join(f"{s} RMSE" for s in evaluated) + " | wall s |", "|---|---|---|" + "---|" * len(evaluated)
-              + "---|"]
+    lines += ["", f"| run | train traj | best valid (during training) | "
+              + " | ".join(f"{s} RMSE" for s in evaluated) + f" | {split} × rest | × rigid follow | strain error × true "
+              "| wall s |", "|---|---|---|" + "---|" * len(evaluated) + "---|---|---|---|"]
     for r in results:
         scores = " | ".join(f"{r['scores'][s][metric]['mean']:.4g}" if s in r["scores"] else "–" for s in evaluated)
-        lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | {scores} | "
+        ratios = " | ".join(shown(r["scores"][split][k]["mean"]) if k in r["scores"].get(split, {}) else "–"
+                            for k in RATIOS)
+        lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | {scores} | {ratios} | "
                      f"{r['wall_time_s']:.0f} |")
     for f in fractions:
         curves = {}

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..mesh import NUM_NODE_TYPES, MeshError, both_directions, cell_adjacency, cell_edges, validate_mesh
+from ..mesh import CLAMPED, NUM_NODE_TYPES, MeshError, both_directions, cell_adjacency, cell_edges, validate_mesh
 from .pooling import build_hierarchy
 
 
@@ -56,7 +56,7 @@ class StaticGraph:
 
 def build_topology(mesh_pos: np.ndarray, cells: np.ndarray, node_type: np.ndarray, body: np.ndarray | None = None,
                    lame: np.ndarray | None = None, ratios: Sequence[int] = (), source: str | None = None,
-                   checked: bool = False) -> MeshTopology:
+                   checked: bool = False, clamped_edges: bool = True) -> MeshTopology:
     """Validate a mesh and build its static edge sets and DFS pooling hierarchy.
 
     Args:
@@ -64,6 +64,10 @@ def build_topology(mesh_pos: np.ndarray, cells: np.ndarray, node_type: np.ndarra
         body: material/body id per cell [C] (default 0); lame: (lam, mu) per cell [C, 2] (default 0).
         ratios: pooling ratio of each GUnet stage; clusters never mix bodies.
         checked: the mesh was validated already (a stored trajectory: ``storage.validate_trajectory``).
+        clamped_edges: keep the edges among clamped nodes (the paper's graph); False drops every mesh
+            edge between two clamped nodes and every element edge between two cells whose vertices
+            are all clamped: they join nodes that never move, so they carry no message about the
+            deformation (as BSMS-GNN leaves Dirichlet nodes out of its deforming-plate graph).
     """
     if checked:
         points, cells = np.asarray(mesh_pos, np.float64), np.asarray(cells, np.int64)
@@ -81,8 +85,13 @@ def build_topology(mesh_pos: np.ndarray, cells: np.ndarray, node_type: np.ndarra
         raise MeshError(f"{source or 'mesh'}: fields 'body' [C] / 'lame' [C, 2] do not match {c} cells")
     k = cells.shape[1]
     me = np.stack([cells.ravel(), np.repeat(np.arange(c), k)]).astype(np.int64)
-    ee = both_directions(cell_adjacency(cells))
-    mm = both_directions(cell_edges(cells))
+    ee_pairs, mm_pairs = cell_adjacency(cells), cell_edges(cells)
+    if not clamped_edges:
+        clamped = node_type == CLAMPED
+        fixed_cell = clamped[cells].all(axis=1)
+        mm_pairs = mm_pairs[~(clamped[mm_pairs[:, 0]] & clamped[mm_pairs[:, 1]])]
+        ee_pairs = ee_pairs[~(fixed_cell[ee_pairs[:, 0]] & fixed_cell[ee_pairs[:, 1]])]
+    ee, mm = both_directions(ee_pairs), both_directions(mm_pairs)
     hierarchy = build_hierarchy(ee, c, ratios, body) if len(ratios) else []
     return MeshTopology(cells=cells, node_type=node_type, body=body, lame=lame, mm=mm, ee=ee, me=me,
                         hierarchy=hierarchy)

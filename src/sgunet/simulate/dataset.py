@@ -58,13 +58,14 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             the stored x^{t-1}, x^0 at t = 0; the training noise on x^t is noise on that motion too).
         history_noise_std: std of Gaussian noise on the normal nodes of that x^{t-1} only: noise on the
             last step's motion that leaves the target unchanged (a rollout's own last step is wrong too).
+        clamped_edges: keep the edges among clamped nodes (see ``graph.hetero.build_topology``).
     """
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
                  contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0,
                  smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16, history: bool = False,
-                 history_noise_std: float = 0.0, noise_draw: str = "fixed"):
+                 history_noise_std: float = 0.0, noise_draw: str = "fixed", clamped_edges: bool = True):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -79,6 +80,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.allow_discontinuous, self.contact_radius_h = allow_discontinuous, contact_radius_h
         self.time_noise, self.history, self.history_noise_std = int(time_noise), bool(history), float(history_noise_std)
         self.smooth_noise_std, self.smooth_noise_hops = float(smooth_noise_std), int(smooth_noise_hops)
+        self.clamped_edges = bool(clamped_edges)
         self._radius, self._topo, self._smoother = {}, {}, {}
         self._traj: OrderedDict[int, dict] = OrderedDict()
         self.cache_bytes, self._cached_bytes = int(cache_mb * 2 ** 20), 0
@@ -99,7 +101,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         if k not in self._topo:
             source = f"{self.store.root}/{split}[{position}]"
             self._topo[k] = build_topology(traj["mesh_pos"], traj["cells"], traj["node_type"], traj.get("body"),
-                                           traj.get("lame"), self.ratios, source=source, checked=True)
+                                           traj.get("lame"), self.ratios, source=source, checked=True,
+                                           clamped_edges=self.clamped_edges)
             self._radius[k] = (self.contact_radius if self.contact_radius_h is None else
                                self.contact_radius_h * mean_edge_length(traj["mesh_pos"], traj["cells"]))
         self._traj[k] = traj
@@ -216,5 +219,6 @@ def dataset_for(cfg: RunConfig, data_dir: str | Path, split: str, **kwargs) -> T
     kwargs.setdefault("allow_discontinuous", cfg.data.allow_discontinuous)
     kwargs.setdefault("cache_mb", cfg.data.cache_mb)
     kwargs.setdefault("history", cfg.model.history)
+    kwargs.setdefault("clamped_edges", cfg.data.clamped_edges)
     return TrajectoryDataset(data_dir, split, cfg.model.pooling_ratios, cfg.data.contact_radius,
                              contact_radius_h=cfg.data.contact_radius_h, **kwargs)

@@ -1,0 +1,30 @@
+name: plate3d_recipes
+description: >
+  Which 3D recipe makes the plate bend, chosen on validation only: SguNet (sgunet_deforming_plate,
+  Table 1 row) with the 2D recipe (warm-up + cosine LR from 1e-3 to 1e-5, no x^t - x^0 node
+  features) on freshly generated 3D deforming plates of 100 load steps (the same length for training
+  and evaluation; plate meshes of target_vertices 500), 120 / 20 / 20 trajectories, 45 minutes of
+  one core per run at batch 2, 2 seeds per row. Rows: the default; no edges among clamped nodes
+  (data.clamped_edges=false); input noise at half and twice the default 0.0004; one pooling stage of
+  ratio 8 instead of [4, 2]. Scored on all 20 test plates next to the trivial predictors, with the
+  mesh-edge strain error beside the position RMSE.
+command: sgunet experiment experiments/plate3d_recipes.yaml
+data: data/plate3d_v2
+generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
+           options: {target_vertices: 500}}
+out: results/plate3d_recipes
+runs_dir: runs/plate3d_recipes
+reshuffle: false
+steps: 100000
+overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.valid_trajectories=5,
+            train.checkpoint_every=250, train.log_every=50, train.lr=1.0e-3, train.lr_final=1.0e-5,
+            train.lr_warmup=100, train.lr_schedule=cosine, model.node_displacement=false]
+evaluate: [valid, test]
+models: {sgunet: sgunet_deforming_plate}
+grid:
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: default}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noclamp,
+     overrides: [data.clamped_edges=false]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise2e4, overrides: [data.noise_std=0.0002]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise8e4, overrides: [data.noise_std=0.0008]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: pool8, overrides: ["model.ratios=[8]"]}
