@@ -28,7 +28,7 @@ def rollout_lines(bench: dict) -> list[str]:
                          f"{r['first_version']['speedup_vs_fea']:.2f} | {r['compiled']['speedup_vs_fea']:.2f} | "
                          f"{r['bound_speedup_vs_fea']:.2f} | {r['compiled']['achieved_gflop_per_s']:.0f} | "
                          f"{r['compiled']['us_per_vertex']:.0f} |")
-    # the engine issue's targets: >= 3x the FEA at ~4k vertices, >= 5x at ~20k (the rows nearest them)
+    # the engine targets: >= 3x the FEA at ~4k vertices, >= 5x at ~20k (the rows nearest them)
     rate = machine[f"{fast}_edge_layer_gflop_per_s"]
     lines.append("")
     for target, vertices in ((3, 4000), (5, 20000)):

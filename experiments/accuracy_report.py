@@ -183,7 +183,7 @@ SAME_RECIPE_TAGS, SAME_RECIPE_LONG = ("r8n1e3", "r8n1e3h"), "pool8n1e3_"
 
 def growth_extrapolation(runs: list[dict], out: Path) -> list[str]:
     """Least-squares power laws through the best recipe's runs of every length: test rmse_50 and
-    rmse_50 / rmse_1 against training steps, and the steps at which each would reach the issue's
+    rmse_50 / rmse_1 against training steps, and the steps at which each would reach the target's
     rmse_50 / rmse_1 <= 15 (an extrapolation, said so in the report)."""
     points = [(r["steps"], r["scores"]["test"]["rmse_50"]["mean"], r["scores"]["test"]["rmse_1"]["mean"])
               for r in runs if r["tag"] in SAME_RECIPE_TAGS]
