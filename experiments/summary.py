@@ -86,6 +86,43 @@ def grid_section(name, title, paper, fractions):
     return runs
 
 
+def verdict(holds: bool) -> str:
+    """The claim on the means; the p-value beside it says whether the seeds can tell."""
+    return "holds in the mean" if holds else "does not hold in the mean"
+
+
+def welch(a, b) -> str:
+    return f"Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.2g}" if min(len(a), len(b)) > 1 else "no test: one seed"
+
+
+def claims(t2, pre):
+    """One plain statement per claim of the paper, with its p-value, whatever its sign."""
+    print("\n**The paper's claims on our data**\n")
+    for model in ("sgunet", "mgn"):
+        a, b = cell(t2, model, "scratch", 16), cell(t2, model, "uniform", 16)
+        if len(a) and len(b):
+            g = gain(a.mean(), b.mean())
+            print(f"- FT-Uniform at least 10% better than scratch at 1/16 ({model}): {g:+.1f}%, {verdict(g >= 10)} "
+                  f"({welch(a, b)}, {len(a)} / {len(b)} seeds).")
+    for model in ("sgunet", "mgn"):
+        for f in (1, 8, 16):
+            u, n = cell(t2, model, "uniform", f), cell(t2, model, "first-n", f)
+            if len(u) and len(n):
+                print(f"- Uniform at least as good as First-N ({model}, {'all' if f == 1 else f'1/{f}'} data): "
+                      f"{u.mean():.4g} vs {n.mean():.4g}, {verdict(u.mean() <= n.mean())} ({welch(u, n)}).")
+    for f in (1, 8, 16):
+        sg, mg = cell(t2, "sgunet", "scratch", f), cell(t2, "mgn", "scratch", f)
+        if len(sg) and len(mg):
+            print(f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} data): "
+                  f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}).")
+    runs = {r["model"]: r["scores"].get("test", r["scores"].get("valid")) for r in pre}
+    if {"sgunet", "mgn"} <= set(runs):
+        s, m = runs["sgunet"]["rmse_all"], runs["mgn"]["rmse_all"]
+        p = stats.ttest_ind_from_stats(s["mean"], s["std"], s["n"], m["mean"], m["std"], m["n"], equal_var=False).pvalue
+        print(f"- Pre-trained SguNet at most pre-trained MGN's error on ABCD: {s['mean']:.4g} vs {m['mean']:.4g}, "
+              f"{verdict(s['mean'] <= m['mean'])} (Welch p = {p:.2g} over {s['n']} / {m['n']} held-out pairs, one seed each).")
+
+
 def main():
     pre = load("pretrain")
     for r in pre:
@@ -104,6 +141,7 @@ def main():
         pooled, flat = cell(t2, "sgunet", method, 16), cell(t2, "mgn", method, 16)
         print(f"- DFS-pooling U-Net (SguNet) vs no U-Net (MGN, same encoder/decoder, equal parameters), {method}: "
               f"{mean_std(pooled)} vs {mean_std(flat)}")
+    claims(t2, pre)
 
 
 def update_doc(doc: Path):

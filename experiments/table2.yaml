@@ -17,6 +17,7 @@ overrides: [train.valid_every=500, train.valid_trajectories=20, train.checkpoint
 evaluate: [test]
 models: {mgn: mgn_deformable_plate, sgunet: sgunet_deformable_plate}
 pretrained: {mgn: runs/pretrain/mgn_scratch_f1_s0/best.pt, sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}
+pictures: {model: sgunet, seed: 1}  # per fraction: scratch, First-N and Uniform beside the ground truth
 grid:
   - {models: [sgunet, mgn], methods: [scratch, first-n, uniform], fractions: [16], seeds: [1, 2, 3, 4, 5]}
   - {models: [sgunet, mgn], methods: [scratch, first-n, uniform], fractions: [1, 8], seeds: [1, 2, 3]}

@@ -25,6 +25,7 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     ckpt = str(tmp_path / "runs" / "pre" / "sgunet_scratch_f1_s0" / "best.pt")
     grid = [{"models": ["sgunet"], "methods": ["scratch", "uniform"], "fractions": [1, 2], "seeds": [1]}]
     ft = _spec(tmp_path, plate_data, "ft", grid, {"sgunet": ckpt})
+    ft.write_text(yaml.safe_dump({**yaml.safe_load(ft.read_text()), "pictures": {"model": "sgunet", "seed": 1}}))
     ids = sorted(r["id"] for r in run_list(yaml.safe_load(ft.read_text())))
     assert ids == ["sgunet_scratch_f1_s1", "sgunet_scratch_f2_s1", "sgunet_uniform_f1_s1", "sgunet_uniform_f2_s1"]
     assert sorted(run_experiment(ft, jobs=1, only="f2")) == ["sgunet_scratch_f2_s1", "sgunet_uniform_f2_s1"]
@@ -37,6 +38,12 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     assert [s for s, _ in result["loss_curve"]] == [2, 4, 6] and result["loss_curve"] == logged
     table = (tmp_path / "results" / "ft" / "table.md").read_text()
     assert "| sgunet | Fine-tuned (uni) |" in table and "1/2 data" in table
+    # each run's ratios to the trivial predictors and its strain error; a rollout picture per fraction
+    assert "× rest | × rigid follow | strain error × true" in table
+    assert result["steps"] == 6 and result["stopped_by"] == "steps" and result["wall_time_s"] > 0
+    for f in (1, 2):
+        assert (tmp_path / "results" / "ft" / f"rollout_sgunet_f{f}_s1.png").stat().st_size > 1000
+        assert f"rollout_sgunet_f{f}_s1.png" in table
 
     # an ablation grid tabulates its own runs beside the included reference runs of another grid
     ab = _spec(tmp_path, plate_data, "ab", [{"models": ["sgunet"], "methods": ["uniform"], "fractions": [2],

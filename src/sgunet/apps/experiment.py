@@ -79,17 +79,19 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     if run["method"] != "scratch":
         prepare = make_prepare(spec["pretrained"][run["model"]], run["method"], run["l2sp"])
     run_dir = Path(spec["runs_dir"]) / run["id"]
-    t0 = time.perf_counter()
     summary = train(cfg, spec["data"], run_dir, steps=spec["steps"], seed=run["seed"], fraction=run["fraction"],
                     resume=True, prepare=prepare, progress=False, splits=splits, device=device, precision=precision)
-    scores = {}
+    t0, scores = time.perf_counter(), {}
     for split in spec.get("evaluate", ["test"]):
         items = splits[split] if split != "train" else summary["train_items"]
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
                            device=device or "auto")
         scores[split] = {**res["summary"], "rmse_per_step": res["rmse_per_step"]}
-    return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": spec["steps"],
-            "train_trajectories": summary["train_trajectories"], "wall_time_s": time.perf_counter() - t0,
+    # wall time: training and validation across every resume, plus this scoring
+    return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
+            "steps_budget": spec["steps"], "stopped_by": summary["stopped_by"],
+            "train_trajectories": summary["train_trajectories"],
+            "wall_time_s": summary["wall_time_s"] + time.perf_counter() - t0,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
             "loss_curve": logged_losses(run_dir / "log.csv"), "data": str(spec["data"])}
 
@@ -135,8 +137,30 @@ def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None
             for run_id in pool.imap_unordered(_job, [(spec, r, device, precision) for r in pending]):
                 done.append(run_id)
                 log.info("finished %s (%d/%d)", run_id, len(done), len(pending))
+    rollout_pictures(spec)
     summarize(spec_path)
     return done
+
+
+def rollout_pictures(spec: dict) -> list[Path]:
+    """With ``pictures: {model: M, seed: S}`` in the spec: per fraction, the first test trajectory of
+    seed S's split rolled out by every finished run of model M and seed S (one row per method) beside
+    the ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``."""
+    from ..viz.rollouts import render_rollouts
+
+    want = spec.get("pictures")
+    if not want:
+        return []
+    written = []
+    for fraction in sorted({r["fraction"] for r in run_list(spec)}):
+        runs = [Path(spec["runs_dir"]) / r["id"] for r in run_list(spec) if r["model"] == want["model"]
+                and r["seed"] == want["seed"] and r["fraction"] == fraction and not r["tag"]]
+        runs = [str(r) for r in runs if (r / "best.pt").exists()]
+        if runs:
+            item = experiment_splits(spec, want["seed"])["test"][0]
+            out = Path(spec["out"]) / f"rollout_{want['model']}_f{fraction}_s{want['seed']}"
+            written += render_rollouts(runs, spec["data"], item, out, device="cpu")
+    return written
 
 
 # ------------------------------------------------------------------ tables and plots
@@ -209,6 +233,7 @@ def summarize(spec_path: str | Path) -> Path:
         picture = validation_curves(curves, out / f"curves_f{f}.png",
                                     title=f"{spec['name']}: validation RMSE, {'all' if f == 1 else f'1/{f}'} data")
         lines += ["", f"![validation curves, fraction 1/{f}]({picture.name})"]
+        lines += [f"![test rollout, fraction 1/{f}]({p.name})" for p in sorted(out.glob(f"rollout_*_f{f}_s*.png"))]
     path = out / "table.md"
     path.write_text("\n".join(lines) + "\n")
     return path
