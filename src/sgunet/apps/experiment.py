@@ -212,7 +212,7 @@ def summarize(spec_path: str | Path) -> Path:
         label = METHOD_LABELS.get(method, method) + (f" [{tag}]" if tag else "")
         lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
     evaluated = spec.get("evaluate", ["test"])
-    lines += ["", f"| run | train traj | best valid (during training) | "
+    lines += ["", "| run | train traj | best valid (during training) | "
               + " | ".join(f"{s} RMSE" for s in evaluated) + f" | {split} × rest | × rigid follow | strain error × true "
               "| wall s |", "|---|---|---|" + "---|" * len(evaluated) + "---|---|---|---|"]
     for r in results:
