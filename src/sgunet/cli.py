@@ -334,6 +334,8 @@ def main(argv: list[str] | None = None) -> None:
     existed = out is not None and out.exists()
     try:
         code = args.fn(args)
+    except BrokenPipeError:  # the reader of the output left (sgunet info | head): nothing went wrong here
+        sys.exit(0)
     except (ValueError, OSError) as exc:  # DataError, CheckpointError, MeshError, TransferError, missing files
         _discard_if_new(out, existed)
         print(f"sgunet {args.command}: error: {exc}", file=sys.stderr, flush=True)
