@@ -80,10 +80,10 @@ def main():
             "", "| | learned | every node at rest | rigid follow of the obstacle |", "|---|---|---|---|",
             f"| rollout RMSE | {scores_line(s, 'rmse_all')} | {scores_line(s, 'rest_rmse_all')} | "
             f"{scores_line(s, 'follow_rmse_all')} |",
-            f"| × the learned RMSE | 1 | {scores_line(s, 'rmse_vs_rest')} | {scores_line(s, 'rmse_vs_follow')} |",
+            f"| learned RMSE ÷ this predictor's | 1 | {scores_line(s, 'rmse_vs_rest')} | {scores_line(s, 'rmse_vs_follow')} |",
             f"| mesh-edge strain error | {scores_line(s, 'strain_rmse')} | {scores_line(s, 'true_strain_rms')} | "
             f"{scores_line(s, 'true_strain_rms')} |", "",
-            "(The × row is the learned RMSE over each trivial predictor's, per trajectory, averaged; both trivial "
+            "(The ÷ row is per trajectory, averaged; both trivial "
             "predictors keep the rest shape, so their strain error is the RMS of the true strains: "
             f"the learned rollout's is {shown(s['strain_vs_true']['mean'])}× that.) Scored in "
             f"{time.perf_counter() - t0:.0f} s on a CPU.", "",
