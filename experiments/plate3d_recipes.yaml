@@ -4,9 +4,13 @@ description: >
   Table 1 row) with the 2D recipe (warm-up + cosine LR from 1e-3 to 1e-5, no x^t - x^0 node
   features) on freshly generated 3D deforming plates of 100 load steps (the same length for training
   and evaluation; plate meshes of target_vertices 500), 120 / 20 / 20 trajectories, 45 minutes of
-  one core per run at batch 2, 2 seeds per row. Rows: the default; no edges among clamped nodes
-  (data.clamped_edges=false); input noise at half and twice the default 0.0004; one pooling stage of
-  ratio 8 instead of [4, 2]. Scored on all 20 test plates next to the trivial predictors, with the
+  one core per run at batch 2. Screened on one seed, then a second seed for the rows that decide.
+  Rows: the default; no edges among clamped nodes (data.clamped_edges=false, as BSMS-GNN); input
+  noise of about one load step (0.0015: the free nodes move 0.0009-0.0016 RMS per step of these
+  plates; the 2D study found noise near one step best) and of MeshGraphNets' deforming-plate scale
+  (0.003) instead of the default 0.0004; one pooling stage of ratio 8 instead of [4, 2]; the loss on
+  relative motion along mesh edges (train.edge_loss=1: the errors that crumple a thin plate differ
+  between neighbours). Scored on all 20 test plates next to the trivial predictors, with the
   mesh-edge strain error beside the position RMSE.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
@@ -21,10 +25,11 @@ overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.v
             train.lr_warmup=100, train.lr_schedule=cosine, model.node_displacement=false]
 evaluate: [valid, test]
 models: {sgunet: sgunet_deforming_plate}
+pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise3e3, pool8, edgeloss]}
 grid:
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: default}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noclamp,
-     overrides: [data.clamped_edges=false]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise2e4, overrides: [data.noise_std=0.0002]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise8e4, overrides: [data.noise_std=0.0008]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: pool8, overrides: ["model.ratios=[8]"]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noclamp, overrides: [data.clamped_edges=false]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4, overrides: [data.noise_std=0.0015]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3, overrides: [data.noise_std=0.003]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: pool8, overrides: ["model.ratios=[8]"]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: edgeloss, overrides: [train.edge_loss=1.0]}

@@ -122,6 +122,31 @@ def test_unrolled_loss_scores_the_models_own_steps_with_gradient_through_them(pl
         unrolled_loss(sim, ds, items, 60)
 
 
+def test_edge_loss_scores_differences_along_mesh_edges(plate_data):
+    torch.manual_seed(0)
+    sim = LearnedSimulator(small_cfg())
+    weighted = LearnedSimulator(small_cfg(), edge_loss=0.5)
+    weighted.load_state_dict(sim.state_dict())
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12, noise_std=0.001)
+    batch = ds[[(3, 0), (int(ds.offsets[1]) + 5, 0)]]
+    # by hand, edge by edge: a kinematic end takes its target, edges between two kinematic ends do not count
+    with torch.no_grad():
+        pred, _ = sim._model(batch, sim._inputs(batch))
+        target = sim.normalizers.target_mesh(batch.target_mesh)
+        mask = batch.mask_mesh.tolist()
+        value = lambda i: pred[i] if mask[i] else target[i]  # noqa: E731
+        errors = [float(((value(i) - value(j)) - (target[i] - target[j])).pow(2).sum())
+                  for i, j in batch.edge_sets["mm"].index.t().tolist() if mask[i] or mask[j]]
+        torch.testing.assert_close(weighted(batch), sim(batch) + 0.5 * sum(errors) / len(errors))
+        # the whole plate off by one shift: only the edges to kinematic nodes see it
+        src, dst = batch.edge_sets["mm"].index
+        one_kinematic = (batch.mask_mesh[src] ^ batch.mask_mesh[dst]).sum() / (batch.mask_mesh[src] | batch.mask_mesh[dst]).sum()
+        shift = torch.tensor([0.3, -0.4])
+        raw = batch.target_mesh  # data units: the untrained normaliser's units are too large for float32 here
+        torch.testing.assert_close(sim._edge_error(batch, raw + shift, raw), 0.25 * one_kinematic)
+    assert 0 < one_kinematic < 1
+
+
 def test_pushforward_inputs_are_the_models_own_step(plate_data):
     torch.manual_seed(0)
     sim = LearnedSimulator(small_cfg())

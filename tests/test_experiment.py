@@ -50,8 +50,10 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
                                              "seeds": [1], "l2sp": 0.01, "tag": "l2sp"}], {"sgunet": ckpt})
     spec = yaml.safe_load(ab.read_text())
     spec["include"] = [{"out": str(tmp_path / "results" / "ft"), "fractions": [2]}]
+    spec["pictures"] = {"model": "sgunet", "seed": 1, "tags": ["l2sp"]}  # one row per tagged run
     ab.write_text(yaml.safe_dump(spec))
     assert run_experiment(ab, jobs=1) == ["sgunet_uniform_f2_s1_l2sp"]
+    assert (tmp_path / "results" / "ab" / "rollout_sgunet_f2_s1.png").stat().st_size > 1000
     table = summarize(ab).read_text()
     assert "| sgunet | Fine-tuned (uni) [l2sp] |" in table and "| sgunet | From scratch |" in table
     assert "all data" not in table  # only the included fraction

@@ -144,17 +144,19 @@ def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None
 
 def rollout_pictures(spec: dict) -> list[Path]:
     """With ``pictures: {model: M, seed: S}`` in the spec: per fraction, the first test trajectory of
-    seed S's split rolled out by every finished run of model M and seed S (one row per method) beside
-    the ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``."""
+    seed S's split rolled out by every finished untagged run of model M and seed S (one row per
+    method; with ``tags: [...]`` the runs of those grid tags instead, one row per tag) beside the
+    ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``."""
     from ..viz.rollouts import render_rollouts
 
     want = spec.get("pictures")
     if not want:
         return []
-    written = []
+    written, tags = [], want.get("tags")
     for fraction in sorted({r["fraction"] for r in run_list(spec)}):
         runs = [Path(spec["runs_dir"]) / r["id"] for r in run_list(spec) if r["model"] == want["model"]
-                and r["seed"] == want["seed"] and r["fraction"] == fraction and not r["tag"]]
+                and r["seed"] == want["seed"] and r["fraction"] == fraction
+                and (r["tag"] in tags if tags else not r["tag"])]
         runs = [str(r) for r in runs if (r / "best.pt").exists()]
         if runs:
             item = experiment_splits(spec, want["seed"])["test"][0]

@@ -30,15 +30,20 @@ class LearnedSimulator(nn.Module):
     node's displacement from rest x^{t+1} - x^0 instead of the step Delta x = x^{t+1} - x^t (the
     paper's); Delta x is then that minus x^t - x^0 (beyond the paper: a frictionless quasi-static
     state is a function of the load, so an error made at one step need not carry over to the next).
-    ``loss_and_delta`` and ``predict_delta`` give Delta x either way."""
+    ``loss_and_delta`` and ``predict_delta`` give Delta x either way. ``edge_loss`` > 0 adds that
+    weight times the MSE of the targets' differences along mesh edges (beyond the paper: errors
+    that differ between neighbours are what crumples a thin plate, and they are a small part of
+    the per-node MSE)."""
 
-    def __init__(self, model_cfg: ModelConfig | dict, loss_on_elements: bool = True, precision: str = "fp32"):
+    def __init__(self, model_cfg: ModelConfig | dict, loss_on_elements: bool = True, precision: str = "fp32",
+                 edge_loss: float = 0.0):
         super().__init__()
         self.config = model_config(model_cfg)
         self.model = build_model(self.config)
         self.history, self.dim = self.config.history, self.config.dim
         self.normalizers = GraphNormalizers(input_sizes(self.config))
         self.loss_on_elements = loss_on_elements
+        self.edge_loss = float(edge_loss)
         self.precision = check_precision(precision)
         self.target = self.config.target
         self.displacement = displacement_columns(self.dim)
@@ -109,7 +114,20 @@ class LearnedSimulator(nn.Module):
             err_elem = (pred_elem - self.normalizers.target_elem(target_elem)) ** 2
             total = total + err_elem[batch.mask_elem].sum()
             count = count + batch.mask_elem.sum()
-        return total / count.clamp(min=1), self.normalizers.target_mesh.inverse(pred_mesh) - offset_mesh
+        loss = total / count.clamp(min=1)
+        if self.edge_loss > 0:
+            loss = loss + self.edge_loss * self._edge_error(batch, pred_mesh, self.normalizers.target_mesh(target_mesh))
+        return loss, self.normalizers.target_mesh.inverse(pred_mesh) - offset_mesh
+
+    @staticmethod
+    def _edge_error(batch: GraphBatch, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Squared error of (pred_i - pred_j) - (target_i - target_j), mean over mesh edges (i, j) with at least one
+        predicted end; a kinematic end takes its prescribed target [N, d] -> scalar."""
+        pred = torch.where(batch.mask_mesh[:, None], pred, target)
+        src, dst = batch.edge_sets["mm"].index
+        scored = batch.mask_mesh[src] | batch.mask_mesh[dst]
+        err = ((pred[src] - pred[dst]) - (target[src] - target[dst]))[scored] ** 2
+        return err.sum() / scored.sum().clamp(min=1)  # summed over dimensions, as the node loss
 
     @torch.no_grad()
     def predict_delta(self, batch: GraphBatch) -> torch.Tensor:

@@ -35,7 +35,7 @@ class Optimisation:
         tc = cfg.train
         self.cfg = cfg
         torch.manual_seed(tc.seed)
-        self.simulator = LearnedSimulator(cfg.model, tc.loss_on_elements, tc.precision)
+        self.simulator = LearnedSimulator(cfg.model, tc.loss_on_elements, tc.precision, tc.edge_loss)
         self.regularizer, self.report = prepare(self.simulator) if prepare is not None else (None, None)
         self.simulator.to(device)
         if tc.compile:
@@ -131,6 +131,8 @@ def resolved_config(cfg: RunConfig | dict, steps: int | None = None, seed: int |
     for key in ("lr", "minutes"):
         if getattr(tc, key) is not None and getattr(tc, key) <= 0:
             raise ValueError(f"train.{key} must be positive, got {getattr(tc, key)}")
+    if tc.edge_loss < 0:
+        raise ValueError(f"train.edge_loss must be zero or positive, got {tc.edge_loss}")
     if tc.unroll > 1 and (tc.pushforward or cfg.model.history):
         raise ValueError("train.unroll runs without train.pushforward and model.history")
     return cfg

@@ -15,10 +15,19 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 from ..mesh import boundary_facets  # noqa: E402
 
 
-def _draw(ax, x, cells, color, vmax, cmap="viridis"):
+def _box(rows: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The bounding box [d], [d] of every frame of every row: one frame of reference for all
+    panels, so that a bend (or a fold) shows as what it is."""
+    every = np.concatenate([np.asarray(p).reshape(-1, np.asarray(p).shape[-1]) for p in rows.values()])
+    return every.min(0), every.max(0)
+
+
+def _draw(ax, x, cells, color, vmax, box, cmap="viridis"):
+    lo, hi = box
     if x.shape[1] == 2:
         ax.tripcolor(x[:, 0], x[:, 1], cells, color, shading="gouraud", vmin=0, vmax=vmax, cmap=cmap)
         ax.triplot(x[:, 0], x[:, 1], cells, lw=0.2, color="k", alpha=0.4)
+        ax.set_xlim(lo[0], hi[0]); ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
         ax.axis("off")
         return
@@ -27,7 +36,6 @@ def _draw(ax, x, cells, color, vmax, cmap="viridis"):
     polys.set_array(color[faces].mean(axis=1))
     polys.set_clim(0, vmax)
     ax.add_collection3d(polys)
-    lo, hi = x.min(0), x.max(0)
     ax.set_xlim(lo[0], hi[0]); ax.set_ylim(lo[1], hi[1]); ax.set_zlim(lo[2], hi[2])
     ax.set_box_aspect(np.maximum(hi - lo, 1e-9))
     ax.axis("off")
@@ -39,13 +47,14 @@ def compare_frames(rows: dict, cells: np.ndarray, mesh_pos: np.ndarray, steps: l
     d = mesh_pos.shape[1]
     labels = list(rows)
     vmax = max(float(np.linalg.norm(p[s] - mesh_pos, axis=1).max()) for p in rows.values() for s in steps) or 1.0
+    box = _box({label: np.asarray(p)[steps] for label, p in rows.items()})
     fig = plt.figure(figsize=(3.2 * len(labels), 3.0 * len(steps)))
     for r, s in enumerate(steps):
         for c, label in enumerate(labels):
             ax = fig.add_subplot(len(steps), len(labels), r * len(labels) + c + 1,
                                  projection="3d" if d == 3 else None)
             x = rows[label][s]
-            _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax)
+            _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax, box)
             ax.set_title(f"{label}, t={s}", fontsize=9)
     sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(0, vmax))
     fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="displacement magnitude")
@@ -64,6 +73,7 @@ def animate(rows: dict, cells: np.ndarray, mesh_pos: np.ndarray, out: str | Path
     labels = list(rows)
     num = len(next(iter(rows.values())))
     vmax = max(float(np.linalg.norm(p - mesh_pos, axis=2).max()) for p in rows.values()) or 1.0
+    box = _box(rows)
     fig = plt.figure(figsize=(3.2 * len(labels), 3.2))
     axes = [fig.add_subplot(1, len(labels), i + 1, projection="3d" if d == 3 else None) for i in range(len(labels))]
 
@@ -71,7 +81,7 @@ def animate(rows: dict, cells: np.ndarray, mesh_pos: np.ndarray, out: str | Path
         for ax, label in zip(axes, labels):
             ax.clear()
             x = rows[label][t]
-            _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax)
+            _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax, box)
             ax.set_title(f"{label}, t={t}", fontsize=9)
 
     anim = FuncAnimation(fig, frame, frames=range(0, num, stride))
