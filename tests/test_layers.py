@@ -123,3 +123,30 @@ def test_training_and_models_read_typed_config_records():
             if key in keys:
                 found.append(f"{path.relative_to(SRC)}:{node.lineno} reads {key!r} from a dictionary")
     assert not found, "\n".join(found)
+
+
+def test_config_reference_lists_every_key_with_its_default():
+    """``docs/configs.md`` has one row per config key, showing the default that ``config.py`` sets."""
+    import dataclasses
+    import re
+
+    from sgunet import config
+
+    doc = (SRC.parents[1] / "docs" / "configs.md").read_text()
+    rows = {}
+    for section in re.split(r"^## ", doc, flags=re.M)[1:]:
+        rows[section.split("`")[1]] = dict(re.findall(r"^\| `(\w+)` \| `([^`]*)` \|", section, flags=re.M))
+    records = {"data": config.DataConfig, "model": config.ModelConfig, "train": config.TrainConfig,
+               "transfer": config.TransferConfig, "paper": config.PaperConfig}
+    assert set(records) == {s for s, keys in config.SCHEMA.items() if isinstance(keys, dict)}
+    for section, record in records.items():
+        defaults = dataclasses.asdict(record())
+        assert set(rows.get(section, {})) == set(config.SCHEMA[section]) == set(defaults), section
+        for key, shown in rows[section].items():
+            value = defaults[key]
+            if isinstance(value, bool) or value is None or isinstance(value, str):
+                assert shown == {None: "null", True: "true", False: "false", "": '""'}.get(value, value), (section, key)
+            elif isinstance(value, tuple):
+                assert shown == str(list(value)), (section, key)
+            else:
+                assert float(shown) == value, (section, key)

@@ -60,7 +60,8 @@ class Optimisation:
         total = loss + (self.regularizer(self.simulator.model) if self.regularizer is not None else 0.0)
         self.optimizer.zero_grad(set_to_none=True)
         total.backward()
-        torch.nn.utils.clip_grad_norm_(self.simulator.parameters(), self.cfg.train.grad_clip)
+        if self.cfg.train.grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(self.simulator.parameters(), self.cfg.train.grad_clip)
         self.optimizer.step()
         self.scheduler.step()
         if self.average is not None:
@@ -131,8 +132,9 @@ def resolved_config(cfg: RunConfig | dict, steps: int | None = None, seed: int |
     for key in ("lr", "minutes"):
         if getattr(tc, key) is not None and getattr(tc, key) <= 0:
             raise ValueError(f"train.{key} must be positive, got {getattr(tc, key)}")
-    if tc.edge_loss < 0:
-        raise ValueError(f"train.edge_loss must be zero or positive, got {tc.edge_loss}")
+    for key in ("edge_loss", "grad_clip"):
+        if getattr(tc, key) < 0:
+            raise ValueError(f"train.{key} must be zero or positive, got {getattr(tc, key)}")
     if tc.unroll > 1 and (tc.pushforward or cfg.model.history):
         raise ValueError("train.unroll runs without train.pushforward and model.history")
     return cfg
