@@ -39,11 +39,12 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     table = (tmp_path / "results" / "ft" / "table.md").read_text()
     assert "| sgunet | Fine-tuned (uni) |" in table and "1/2 data" in table
     # each run's ratios to the trivial predictors and its strain error; a rollout picture per fraction
-    assert "× rest | × rigid follow | strain error × true" in table
+    assert "test: rest | rigid follow | × rest | × rigid follow | strain error × true" in table
     assert result["steps"] == 6 and result["stopped_by"] == "steps" and result["wall_time_s"] > 0
     for f in (1, 2):
         assert (tmp_path / "results" / "ft" / f"rollout_sgunet_f{f}_s1.png").stat().st_size > 1000
         assert f"rollout_sgunet_f{f}_s1.png" in table
+        assert f"(curves_f{f}_wall.png)" in table and (tmp_path / "results" / "ft" / f"curves_f{f}_wall.png").exists()
 
     # an ablation grid tabulates its own runs beside the included reference runs of another grid
     ab = _spec(tmp_path, plate_data, "ab", [{"models": ["sgunet"], "methods": ["uniform"], "fractions": [2],

@@ -189,7 +189,6 @@ def _fmt(values) -> str:
 def summarize(spec_path: str | Path) -> Path:
     """Table (mean ± std, p-values) and plots of the finished runs of a spec; returns the table's path."""
     from ..simulate.metrics import shown
-    from ..viz.render import validation_curves
 
     spec = load_spec(spec_path)
     results = _results(spec)
@@ -215,27 +214,44 @@ def summarize(spec_path: str | Path) -> Path:
         lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
     evaluated = spec.get("evaluate", ["test"])
     lines += ["", "| run | train traj | best valid (during training) | "
-              + " | ".join(f"{s} RMSE" for s in evaluated) + f" | {split} × rest | × rigid follow | strain error × true "
-              "| wall s |", "|---|---|---|" + "---|" * len(evaluated) + "---|---|---|---|"]
+              + " | ".join(f"{s} RMSE" for s in evaluated) + f" | {split}: rest | rigid follow | × rest | × rigid follow "
+              "| strain error × true | wall s |", "|---|---|---|" + "---|" * len(evaluated) + "---|---|---|---|---|---|"]
     for r in results:
         scores = " | ".join(f"{r['scores'][s][metric]['mean']:.4g}" if s in r["scores"] else "–" for s in evaluated)
+        scores += "".join(f" | {r['scores'][split][k]['mean']:.4g}" if k in r["scores"].get(split, {}) else " | –"
+                          for k in (f"rest_{metric}", f"follow_{metric}"))
         ratios = " | ".join(shown(r["scores"][split][k]["mean"]) if k in r["scores"].get(split, {}) else "–"
                             for k in RATIOS)
         lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | {scores} | {ratios} | "
                      f"{r['wall_time_s']:.0f} |")
     for f in fractions:
-        curves = {}
-        for model, method, tag in keys:
-            hs = [r["history"] for r in results
-                  if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, f)]
-            if hs:
-                steps = [h["step"] for h in hs[0]]
-                mean = [float(np.mean([h[i]["valid_rmse"] for h in hs if len(h) > i])) for i in range(len(steps))]
-                curves[f"{model} {method}{' ' + tag if tag else ''}"] = list(zip(steps, mean))
-        picture = validation_curves(curves, out / f"curves_f{f}.png",
-                                    title=f"{spec['name']}: validation RMSE, {'all' if f == 1 else f'1/{f}'} data")
-        lines += ["", f"![validation curves, fraction 1/{f}]({picture.name})"]
+        lines += _curve_pictures(spec["name"], results, keys, f, out)
         lines += [f"![test rollout, fraction 1/{f}]({p.name})" for p in sorted(out.glob(f"rollout_*_f{f}_s*.png"))]
     path = out / "table.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _curve_pictures(name: str, results: list[dict], keys: list, fraction: int, out: Path) -> list[str]:
+    """Validation RMSE of each table row (mean over its seeds) against training step and against
+    wall time at one data fraction: the pictures and their Markdown lines."""
+    from ..viz.render import validation_curves
+
+    curves, by_wall = {}, {}
+    for model, method, tag in keys:
+        hs = [r["history"] for r in results
+              if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, fraction)]
+        if hs:
+            label, longest = f"{model} {method}{' ' + tag if tag else ''}", max(hs, key=len)
+            mean = lambda key, i: float(np.mean([h[i][key] for h in hs if len(h) > i]))  # noqa: E731
+            curves[label] = [(e["step"], mean("valid_rmse", i)) for i, e in enumerate(longest)]
+            if all("wall_s" in e for h in hs for e in h):  # records older than wall-time logging lack it
+                by_wall[label] = [(mean("wall_s", i) / 3600, mean("valid_rmse", i)) for i in range(len(longest))]
+    data = "all" if fraction == 1 else f"1/{fraction}"
+    picture = validation_curves(curves, out / f"curves_f{fraction}.png", title=f"{name}: validation RMSE, {data} data")
+    line = f"![validation curves, fraction 1/{fraction}]({picture.name})"
+    if by_wall:
+        wall = validation_curves(by_wall, out / f"curves_f{fraction}_wall.png", xlabel="wall time (hours of one core)",
+                                 title=f"{name}: validation RMSE against wall time, {data} data")
+        line += f" ![against wall time]({wall.name})"
+    return ["", line]
