@@ -44,14 +44,41 @@ def gain(scratch, finetuned) -> float:
     return 100 * (scratch - finetuned) / scratch
 
 
+def ratio_cell(runs, model, method, fraction, key="rmse_vs_rest"):
+    v = [r["scores"]["test"][key]["mean"] for r in runs
+         if (r["model"], r["method"], r["fraction"], r.get("tag", "")) == (model, method, fraction, "")
+         and r["scores"]["test"].get(key, {}).get("mean") is not None]
+    return np.array(v)
+
+
 def table(runs, paper, fractions):
     labels = ["all" if f == 1 else f"1/{f}" for f in fractions]
-    print("\n| model | method | " + " | ".join(f"{x} (ours) | {x} (paper)" for x in labels) + " |")
-    print("|---|---|" + "---|---|" * len(fractions))
+    with_ratios = any("rmse_vs_rest" in r["scores"]["test"] for r in runs)
+    print("\n| model | method | " + " | ".join(f"{x} (ours)" + (" | × rest" if with_ratios else "") + f" | {x} (paper)"
+                                              for x in labels) + " |")
+    print("|---|---|" + ("---|---|---|" if with_ratios else "---|---|") * len(fractions))
     for (model, method), values in paper.items():
-        cells = [f"{mean_std(cell(runs, model, method, f))} | {p}" for f, p in zip(fractions, values)]
-        if any(len(cell(runs, model, method, f)) for f in fractions):
-            print(f"| {model} | {method} | " + " | ".join(cells) + " |")
+        if not any(len(cell(runs, model, method, f)) for f in fractions):
+            continue
+        cells = []
+        for f, p in zip(fractions, values):
+            ratio = ratio_cell(runs, model, method, f)
+            cells.append(mean_std(cell(runs, model, method, f)) + (f" | {mean_std(ratio)}" if with_ratios else "") + f" | {p}")
+        print(f"| {model} | {method} | " + " | ".join(cells) + " |")
+
+
+def over_limit(runs, fractions, limit, key, what):
+    """The learned cells whose mean ratio to a trivial predictor is above ``limit``."""
+    over = [f"{model} {method} at {'all' if f == 1 else f'1/{f}'} data ({ratio_cell(runs, model, method, f, key).mean():.2f}×)"
+            for model in ("sgunet", "mgn") for method in ("scratch", "first-n", "uniform") for f in fractions
+            if len(ratio_cell(runs, model, method, f, key)) and ratio_cell(runs, model, method, f, key).mean() > limit]
+    if any(key in r["scores"]["test"] for r in runs):
+        print(f"- Cells above {limit}× {what}: " + ("; ".join(over) if over else "none") + ".")
+
+
+def cost(runs) -> str:
+    """Core-hours of a grid's runs: training, validation and scoring (one core per run)."""
+    return f"{sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over {len(runs)} runs"
 
 
 def improvements(runs, paper, fractions):
@@ -66,23 +93,32 @@ def improvements(runs, paper, fractions):
                       f"{gain(a.mean(), b.mean()):+.2f}% ({test}; paper {ref:+.2f}%)")
 
 
-def trivial(name):
+def trivial(name, runs):
+    """The predictors that learn nothing on the runs' own test trajectories (from the run records;
+    the first round kept them in trivial_baselines.json)."""
     path = ROOT / name / "trivial_baselines.json"
-    if path.exists():
+    rest = [r["scores"]["test"]["rest_rmse_all"]["mean"] for r in runs if "rest_rmse_all" in r["scores"]["test"]]
+    follow = [r["scores"]["test"]["follow_rmse_all"]["mean"] for r in runs if "follow_rmse_all" in r["scores"]["test"]]
+    if rest:
+        print(f"\nPredictors that learn nothing, on the same test trajectories (each seed's split): rest "
+              f"{min(rest):.4g}–{max(rest):.4g}, rigid follow of the obstacle {min(follow):.4g}–{max(follow):.4g}")
+    elif path.exists():
         b = json.loads(path.read_text())["mean_over_seeds"]
         print(f"\nPredictors that learn nothing, on the same test trajectories (experiments/trivial_baselines.py): "
               f"rest {b['rest']['mean']:.4g}, rigid follow of the obstacle {b['follow']['mean']:.4g}")
 
 
-def grid_section(name, title, paper, fractions):
+def grid_section(name, title, paper, fractions, limit=None, key="rmse_vs_rest", what="the rest predictor"):
     """Table, gains over scratch and trivial baselines of one grid; returns its runs."""
     runs = load(name)
     if runs:
-        print(f"\n**{title}** ({ROOT / name / 'table.md'})")
+        print(f"\n**{title}** ({ROOT / name / 'table.md'}; {cost(runs)})")
         table(runs, paper, fractions)
         print()
         improvements(runs, paper, fractions)
-        trivial(name)
+        if limit is not None:
+            over_limit(runs, fractions, limit, key, what)
+        trivial(name, runs)
     return runs
 
 
@@ -123,24 +159,40 @@ def claims(t2, pre):
               f"{verdict(s['mean'] <= m['mean'])} (Welch p = {p:.2g} over {s['n']} / {m['n']} held-out pairs, one seed each).")
 
 
-def main():
-    pre = load("pretrain")
+def pretrain_section(pre):
     for r in pre:
         s = r["scores"]
-        print(f"pretrain {r['model']}: {r['steps']} steps, train RMSE {s['train']['rmse_all']['mean']:.4g}, "
-              f"valid RMSE {s['valid']['rmse_all']['mean']:.4g} (paper 1M steps: SguNet 4.20e-4 / 4.27e-4, "
-              f"MGN 8.32e-4 / 5.80e-4)")
-    t2 = grid_section("table2", "Table 2, 2D deformable plate", PAPER_T2, (1, 8, 16))
-    grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8))
+        line = (f"- pre-trained {r['model']}: {r['steps']} steps ({r.get('stopped_by', 'steps')}), "
+                f"{r['wall_time_s'] / 3600:.1f} core-hours")
+        for split in ("train", "valid", "test"):
+            if split in s:
+                v = s[split]
+                line += f"; {split} RMSE {v['rmse_all']['mean']:.4g}"
+                if "rmse_vs_rest" in v:
+                    line += (f" (rest {v['rest_rmse_all']['mean']:.4g}, rigid follow {v['follow_rmse_all']['mean']:.4g}: "
+                             f"{v['rmse_vs_rest']['mean']:.3f}× / {v['rmse_vs_follow']['mean']:.3f}×)")
+        print(line + " (paper, 1M steps: train / valid SguNet 4.20e-4 / 4.27e-4, MGN 8.32e-4 / 5.80e-4)")
+
+
+def main():
+    pre = load("pretrain")
+    if pre:
+        print(f"**Pre-training on ABCD-mini** ({ROOT / 'pretrain' / 'table.md'})\n")
+        pretrain_section(pre)
+    t2 = grid_section("table2", "Table 2, 2D deformable plate", PAPER_T2, (1, 8, 16), limit=0.30)
+    grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8), limit=0.5, key="rmse_vs_follow",
+                 what="rigid follow")
     ab = load("ablations")
-    print(f"\n**Ablations, 2D plate at 1/16** ({ROOT / 'ablations' / 'table.md'})\n")
-    if ab:
-        on, off = cell(ab, "sgunet", "uniform", 16, "l2sp"), cell(t2, "sgunet", "uniform", 16)
-        print(f"- L2-SP, SguNet FT-Uniform: lambda = 1e-3 {mean_std(on)} vs lambda = 0 {mean_std(off)}")
+    print(f"\n**Ablations, 2D plate at 1/16** ({ROOT / 'ablations' / 'table.md'}" + (f"; {cost(ab)})" if ab else ")") + "\n")
+    off = cell(t2, "sgunet", "uniform", 16)
+    for tag in sorted({r.get("tag", "") for r in ab} - {""}):
+        on = cell(ab, "sgunet", "uniform", 16, tag)
+        lam = next(r["l2sp"] for r in ab if r.get("tag") == tag)
+        print(f"- L2-SP, SguNet FT-Uniform: lambda = {lam:g} {mean_std(on)} vs lambda = 0 {mean_std(off)} ({welch(on, off)})")
     for method in ("scratch", "uniform"):
         pooled, flat = cell(t2, "sgunet", method, 16), cell(t2, "mgn", method, 16)
         print(f"- DFS-pooling U-Net (SguNet) vs no U-Net (MGN, same encoder/decoder, equal parameters), {method}: "
-              f"{mean_std(pooled)} vs {mean_std(flat)}")
+              f"{mean_std(pooled)} vs {mean_std(flat)}" + (f" ({welch(pooled, flat)})" if len(pooled) and len(flat) else ""))
     claims(t2, pre)
 
 
