@@ -5,7 +5,11 @@ generated data next to the trivial predictors). Every number on the card is read
 ``summary.json`` or measured here; ``NAME.json`` keeps them for reports.
 
 Usage: python experiments/ship_pretrained.py NAME RUN_DIR --data-command CMD --train-command CMD
-           --fresh DIR --fresh-command CMD [--what TEXT] [--split test]
+           --fresh DIR --fresh-command CMD [--what TEXT] [--split test] [--pool N]
+  --pool: the size of the training pool of base geometries (ABCD): the card also scores the fresh
+          pairs made only of seen geometries apart from those with at least one unseen geometry.
+Writes a rollout picture of the first fresh trajectory and its error against rollout step, the
+trivial predictors beside, to results/shipped/NAME_rollout*.png.
 """
 import argparse
 import json
@@ -19,8 +23,10 @@ from sgunet.config import RunConfig, known_keys
 from sgunet.models import build_model, parameter_count
 from sgunet.simulate.checkpoint import load_checkpoint, save_checkpoint
 from sgunet.simulate.evaluate import evaluate_run
-from sgunet.simulate.metrics import shown
+from sgunet.data.storage import TrajectoryStore
+from sgunet.simulate.metrics import mean_std, shown
 from sgunet.simulate.shipped import PRETRAINED_DIR
+from sgunet.viz.rollouts import render_rollouts
 
 LIMIT_MB = 10.0
 
@@ -35,6 +41,24 @@ def scores_line(summary: dict, key: str) -> str:
     return f"{shown(summary[key]['mean'], '.4g')} ± {shown(summary[key]['std'], '.2g')}"
 
 
+def by_pool(fresh: dict, data: Path, split: str, pool: int) -> list[str]:
+    """Card lines: the fresh pairs whose two geometries both come from the first ``pool`` of the
+    pool (seen in training) against those with at least one geometry beyond it."""
+    store, groups = TrajectoryStore(data), {"seen": [], "unseen": []}
+    for position, record in enumerate(fresh["per_trajectory"]):
+        attrs = store.load(split, position)["attrs"]
+        seen = max(int(attrs["geometry_a"]), int(attrs["geometry_b"])) < pool
+        groups["seen" if seen else "unseen"].append(record)
+    lines = ["", f"By geometry (the training pool holds geometries 0-{pool - 1} of the generator's pool):", ""]
+    for name, what in (("seen", "both geometries from the training pool"), ("unseen", "at least one unseen geometry")):
+        if groups[name]:
+            ratio = mean_std(r["rmse_vs_rest"] for r in groups[name])
+            lines.append(f"- {what}: {len(groups[name])} pairs, rollout RMSE "
+                         f"{mean_std(r['rmse_all'] for r in groups[name])['mean']:.4g}, "
+                         f"{shown(ratio['mean'])} ± {shown(ratio['std'], '.2g')}× the rest predictor")
+    return lines
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("name")
@@ -45,6 +69,7 @@ def main():
     p.add_argument("--fresh-command", required=True, help="the command that generated --fresh")
     p.add_argument("--split", default="test")
     p.add_argument("--what", default="", help="one line: what the model is for")
+    p.add_argument("--pool", type=int, help="size of the training pool of base geometries (ABCD)")
     args = p.parse_args()
     summary = json.loads((args.run / "summary.json").read_text())
     state = load_checkpoint(args.run / "best.pt")
@@ -58,7 +83,11 @@ def main():
         raise SystemExit(f"{out}: {size_mb:.1f} MB, over the {LIMIT_MB} MB a shipped model may have")
     t0 = time.perf_counter()
     fresh = evaluate_run(out, args.fresh, args.split, device="cpu")
+    scored_s = time.perf_counter() - t0
     s = fresh["summary"]
+    Path("results", "shipped").mkdir(parents=True, exist_ok=True)
+    pictures = render_rollouts([str(out)], args.fresh, (args.split, 0), Path("results", "shipped", f"{args.name}_rollout"),
+                               device="cpu")
     params = parameter_count(build_model(cfg.model))
     core_hours = summary["wall_time_s"] / 3600
     headline = (f"{args.what} {cfg.model.type} ({cfg.name}), {params:,} parameters, trained {summary['steps']:,} steps "
@@ -86,7 +115,9 @@ def main():
             "(The ÷ row is per trajectory, averaged; both trivial "
             "predictors keep the rest shape, so their strain error is the RMS of the true strains: "
             f"the learned rollout's is {shown(s['strain_vs_true']['mean'])}× that.) Scored in "
-            f"{time.perf_counter() - t0:.0f} s on a CPU.", "",
+            f"{scored_s:.0f} s on a CPU.", *(by_pool(fresh, args.fresh, args.split, args.pool) if args.pool else []), "",
+            *[f"![{'rollout of fresh trajectory 0 beside the ground truth' if i == 0 else 'its RMSE against rollout step'}]"
+              f"(../../../results/shipped/{p.name})" for i, p in enumerate(pictures[:2])], "",
             f"Use: `sgunet evaluate {args.name} --data DIR`, `sgunet render {args.name} --data DIR --out PICTURE`, "
             f"`sgunet finetune CONFIG --pretrained {args.name} --mapping uniform --data DIR --out RUN`.", ""]
     (PRETRAINED_DIR / f"{args.name}.md").write_text("\n".join(card))
@@ -95,7 +126,6 @@ def main():
         "device", "precision_ran")}, "fresh": {"command": args.fresh_command, "split": args.split,
         "num_trajectories": fresh["num_trajectories"], "summary": s, "rmse_per_step": fresh["rmse_per_step"]},
         "data_command": args.data_command, "train_command": args.train_command, "machine": machine(), "size_mb": size_mb}
-    Path("results", "shipped").mkdir(parents=True, exist_ok=True)
     Path("results", "shipped", f"{args.name}.json").write_text(json.dumps(record, indent=2))
     print(headline)
 
