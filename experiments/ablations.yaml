@@ -12,8 +12,9 @@ generate: {scenario: deformable_plate, splits: {train: 675, valid: 135, test: 13
 out: results/ablations
 runs_dir: runs/ablations
 steps: 4000
-overrides: [train.valid_every=500, train.valid_trajectories=20, train.checkpoint_every=250, train.log_every=50]
+overrides: [train.valid_every=500, train.valid_trajectories=20, train.checkpoint_every=250, train.log_every=50, train.valid_batch=8]
 evaluate: [test]
+evaluate_batch: 8  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deformable_plate}
 pretrained: {sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}
 include: [{out: results/table2, fractions: [16]}]

@@ -21,9 +21,10 @@ runs_dir: runs/plate3d_recipes
 reshuffle: false
 steps: 100000
 overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.valid_trajectories=5,
-            train.checkpoint_every=250, train.log_every=50, train.lr=1.0e-3, train.lr_final=1.0e-5,
+            train.checkpoint_every=250, train.log_every=50, train.valid_batch=4, train.lr=1.0e-3, train.lr_final=1.0e-5,
             train.lr_warmup=100, train.lr_schedule=cosine, model.node_displacement=false]
 evaluate: [valid, test]
+evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
 pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise3e3, pool8, edgeloss]}
 grid:

@@ -16,9 +16,10 @@ reshuffle: false
 steps: 200000
 overrides: [train.minutes=25, train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
             model.node_displacement=false, train.valid_every=250, train.valid_trajectories=10,
-            train.checkpoint_every=250, train.log_every=50]
+            train.checkpoint_every=250, train.log_every=50, train.valid_batch=8]
 evaluate: [valid]
 evaluate_limit: 55
+evaluate_batch: 8  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_abcd}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [0], tag: n5e4}

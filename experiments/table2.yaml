@@ -13,8 +13,9 @@ generate: {scenario: deformable_plate, splits: {train: 675, valid: 135, test: 13
 out: results/table2
 runs_dir: runs/table2
 steps: 4000
-overrides: [train.valid_every=500, train.valid_trajectories=20, train.checkpoint_every=250, train.log_every=50]
+overrides: [train.valid_every=500, train.valid_trajectories=20, train.checkpoint_every=250, train.log_every=50, train.valid_batch=8]
 evaluate: [test]
+evaluate_batch: 8  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {mgn: mgn_deformable_plate, sgunet: sgunet_deformable_plate}
 pretrained: {mgn: runs/pretrain/mgn_scratch_f1_s0/best.pt, sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}
 pictures: {model: sgunet, seed: 1}  # per fraction: scratch, First-N and Uniform beside the ground truth

@@ -123,3 +123,21 @@ def test_shipped_models_are_listed_and_usable_by_name(plates3d, tmp_path, capsys
     assert code == 0 and json.loads((tmp_path / "e.json").read_text())["num_trajectories"] == 2
     code, _, err = run(["render", "abcd-mini", "--data", str(plates3d), "--out", str(tmp_path / "pic")], capsys)
     assert code == 0 and (tmp_path / "pic.png").exists(), err
+
+
+def test_a_misspelt_experiment_spec_key_is_one_line(tmp_path, capsys):
+    import yaml
+
+    spec = {"name": "x", "data": str(tmp_path / "d"), "out": str(tmp_path / "r"), "runs_dir": str(tmp_path / "runs"),
+            "models": {"sgunet": "sgunet_deformable_plate"}, "steps": 2, "evalute": ["test"],
+            "grid": [{"models": ["sgunet"], "methods": ["scratch"], "fractions": [1], "seeds": [0]}]}
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    code, _, err = run(["experiment", str(path)], capsys)
+    assert code == 2 and f"{path}: unknown experiment spec key 'evalute'" in err and len(err.strip().splitlines()) == 1
+    spec["grid"][0]["seed"] = [1]
+    del spec["evalute"]
+    path.write_text(yaml.safe_dump(spec))
+    code, _, err = run(["experiment", str(path)], capsys)
+    assert code == 2 and "unknown experiment spec key 'grid[0].seed'" in err
+    assert not (tmp_path / "r").exists() and not (tmp_path / "runs").exists()

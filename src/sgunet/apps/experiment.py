@@ -25,12 +25,24 @@ RATIOS = ("rmse_vs_rest", "rmse_vs_follow", "strain_vs_true")  # per-run columns
 METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "uniform": "Fine-tuned (uni)"}
 
 
+SPEC_KEYS = {"name", "description", "command", "data", "generate", "out", "runs_dir", "reshuffle", "steps", "overrides",
+             "evaluate", "evaluate_limit", "evaluate_batch", "metric", "models", "pretrained", "pictures", "grid",
+             "include", "l2sp"}
+GRID_KEYS = {"models", "methods", "fractions", "seeds", "overrides", "tag", "l2sp"}
+
+
 def load_spec(path: str | Path) -> dict:
-    """An experiment spec (YAML), checked for the keys every spec needs."""
+    """An experiment spec (YAML), checked for the keys every spec needs and for keys it cannot have
+    (a misspelt key would otherwise be ignored)."""
     spec = yaml.safe_load(Path(path).read_text())
     for key in ("name", "data", "out", "runs_dir", "models", "steps", "grid"):
         if key not in spec:
             raise ValueError(f"{path}: experiment spec lacks '{key}'")
+    unknown = sorted(set(spec) - SPEC_KEYS) + [f"grid[{i}].{k}" for i, g in enumerate(spec["grid"])
+                                               for k in sorted(set(g) - GRID_KEYS)]
+    if unknown:
+        raise ValueError(f"{path}: unknown experiment spec key '{unknown[0]}' (known: {', '.join(sorted(SPEC_KEYS))}; "
+                         f"in a grid row: {', '.join(sorted(GRID_KEYS))})")
     return spec
 
 
@@ -85,7 +97,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     for split in spec.get("evaluate", ["test"]):
         items = splits[split] if split != "train" else summary["train_items"]
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
-                           device=device or "auto")
+                           device=device or "auto", batch=spec.get("evaluate_batch", 1))
         scores[split] = {**res["summary"], "rmse_per_step": res["rmse_per_step"]}
     # wall time: training and validation across every resume, plus this scoring
     return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
