@@ -15,7 +15,7 @@ for model in sgunet mgn; do
     --data-command 'sgunet generate abcd --out data/abcd_v2 --num 1100 --seed 2 --options {"pool_size":200}' \
     --train-command "sgunet experiment experiments/pretrain.yaml" \
     --fresh data/abcd_fresh --fresh-command "$fresh_abcd" \
-    --what "pre-trained on ABCD-mini, to fine-tune on a new part or load case"
+    --what "pre-trained on ABCD-mini, to fine-tune on a new part or load case" --pool 200
 done
 sgunet experiment experiments/table2.yaml --jobs 2 --only _f16_
 sgunet experiment experiments/ablations.yaml --jobs 2
