@@ -29,10 +29,12 @@ def load(name):
     return [json.loads(p.read_text()) for p in sorted((ROOT / name / "runs").glob("*.json"))]
 
 
-def cell(runs, model, method, fraction, tag=""):
-    v = [r["scores"]["test"]["rmse_all"]["mean"] for r in runs
+def cell(runs, model, method, fraction, tag="", key="rmse_all"):
+    """The test scores ``key`` of one table cell's runs (runs without the score, or with a ratio
+    against an exact trivial predictor, None, are left out)."""
+    v = [r["scores"]["test"].get(key, {}).get("mean") for r in runs
          if (r["model"], r["method"], r["fraction"], r.get("tag", "")) == (model, method, fraction, tag)]
-    return np.array(v)
+    return np.array([x for x in v if x is not None])
 
 
 def mean_std(v) -> str:
@@ -42,13 +44,6 @@ def mean_std(v) -> str:
 def gain(scratch, finetuned) -> float:
     """Relative improvement of fine-tuning over scratch in percent (positive = fine-tuning better)."""
     return 100 * (scratch - finetuned) / scratch
-
-
-def ratio_cell(runs, model, method, fraction, key="rmse_vs_rest"):
-    v = [r["scores"]["test"][key]["mean"] for r in runs
-         if (r["model"], r["method"], r["fraction"], r.get("tag", "")) == (model, method, fraction, "")
-         and r["scores"]["test"].get(key, {}).get("mean") is not None]
-    return np.array(v)
 
 
 def table(runs, paper, fractions):
@@ -62,16 +57,20 @@ def table(runs, paper, fractions):
             continue
         cells = []
         for f, p in zip(fractions, values):
-            ratio = ratio_cell(runs, model, method, f)
+            ratio = cell(runs, model, method, f, key="rmse_vs_rest")
             cells.append(mean_std(cell(runs, model, method, f)) + (f" | {mean_std(ratio)}" if with_ratios else "") + f" | {p}")
         print(f"| {model} | {method} | " + " | ".join(cells) + " |")
 
 
 def over_limit(runs, fractions, limit, key, what):
     """The learned cells whose mean ratio to a trivial predictor is above ``limit``."""
-    over = [f"{model} {method} at {'all' if f == 1 else f'1/{f}'} data ({ratio_cell(runs, model, method, f, key).mean():.2f}×)"
-            for model in ("sgunet", "mgn") for method in ("scratch", "first-n", "uniform") for f in fractions
-            if len(ratio_cell(runs, model, method, f, key)) and ratio_cell(runs, model, method, f, key).mean() > limit]
+    over = []
+    for model in ("sgunet", "mgn"):
+        for method in ("scratch", "first-n", "uniform"):
+            for f in fractions:
+                ratio = cell(runs, model, method, f, key=key)
+                if len(ratio) and ratio.mean() > limit:
+                    over.append(f"{model} {method} at {'all' if f == 1 else f'1/{f}'} data ({ratio.mean():.2f}×)")
     if any(key in r["scores"]["test"] for r in runs):
         print(f"- Cells above {limit}× {what}: " + ("; ".join(over) if over else "none") + ".")
 

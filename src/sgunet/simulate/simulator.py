@@ -107,7 +107,8 @@ class LearnedSimulator(nn.Module):
             self.normalizers.target_mesh.accumulate(target_mesh[batch.mask_mesh])
             self.normalizers.target_elem.accumulate(target_elem[batch.mask_elem])
         pred_mesh, pred_elem = self._model(batch, inputs)
-        err_mesh = (pred_mesh - self.normalizers.target_mesh(target_mesh)) ** 2
+        scaled_mesh = self.normalizers.target_mesh(target_mesh)
+        err_mesh = (pred_mesh - scaled_mesh) ** 2
         total = err_mesh[batch.mask_mesh].sum()
         count = batch.mask_mesh.sum()
         if self.loss_on_elements:
@@ -116,7 +117,7 @@ class LearnedSimulator(nn.Module):
             count = count + batch.mask_elem.sum()
         loss = total / count.clamp(min=1)
         if self.edge_loss > 0:
-            loss = loss + self.edge_loss * self._edge_error(batch, pred_mesh, self.normalizers.target_mesh(target_mesh))
+            loss = loss + self.edge_loss * self._edge_error(batch, pred_mesh, scaled_mesh)
         return loss, self.normalizers.target_mesh.inverse(pred_mesh) - offset_mesh
 
     @staticmethod

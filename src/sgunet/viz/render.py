@@ -18,8 +18,8 @@ from ..mesh import boundary_facets  # noqa: E402
 def _box(rows: dict) -> tuple[np.ndarray, np.ndarray]:
     """The bounding box [d], [d] of every frame of every row: one frame of reference for all
     panels, so that a bend (or a fold) shows as what it is."""
-    every = np.concatenate([np.asarray(p).reshape(-1, np.asarray(p).shape[-1]) for p in rows.values()])
-    return every.min(0), every.max(0)
+    frames = [np.asarray(p) for p in rows.values()]
+    return np.min([p.min(axis=(0, 1)) for p in frames], axis=0), np.max([p.max(axis=(0, 1)) for p in frames], axis=0)
 
 
 def _draw(ax, x, cells, color, vmax, box, cmap="viridis"):
