@@ -41,6 +41,7 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     # each run's ratios to the trivial predictors and its strain error; a rollout picture per fraction
     assert "test: rest | rigid follow | × rest | × rigid follow | strain error × true" in table
     assert result["steps"] == 6 and result["stopped_by"] == "steps" and result["wall_time_s"] > 0
+    assert "6 training steps per run." in table and "| sgunet_uniform_f2_s1 | 3 | 6 |" in table
     for f in (1, 2):
         assert (tmp_path / "results" / "ft" / f"rollout_sgunet_f{f}_s1.png").stat().st_size > 1000
         assert f"rollout_sgunet_f{f}_s1.png" in table
@@ -58,3 +59,11 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     table = summarize(ab).read_text()
     assert "| sgunet | Fine-tuned (uni) [l2sp] |" in table and "| sgunet | From scratch |" in table
     assert "all data" not in table  # only the included fraction
+
+
+def test_steps_sentence_reports_the_steps_the_runs_reached():
+    from sgunet.apps.experiment import _steps_done
+
+    timed = [{"steps": 365, "stopped_by": "minutes"}, {"steps": 367, "stopped_by": "minutes"}]
+    assert _steps_done({"steps": 200000}, timed) == "365–367 training steps per run (stopped by: minutes; at most 200000)"
+    assert _steps_done({"steps": 6}, [{"steps": 6, "stopped_by": "steps"}]) == "6 training steps per run"

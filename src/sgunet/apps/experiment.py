@@ -198,6 +198,16 @@ def _fmt(values) -> str:
     return f"{v.mean():.4g} ± {std:.2g} (n={len(v)})"
 
 
+def _steps_done(spec, results: list[dict]) -> str:
+    """The training steps the runs made: the spec's count, or the range a time budget let them reach."""
+    done = sorted({r["steps"] for r in results if "steps" in r})
+    if not done or done == [spec["steps"]]:
+        return f"{spec['steps']} training steps per run"
+    reached = str(done[0]) if len(done) == 1 else f"{done[0]}–{done[-1]}"
+    stops = ", ".join(sorted({r.get("stopped_by", "steps") for r in results}))
+    return f"{reached} training steps per run (stopped by: {stops}; at most {spec['steps']})"
+
+
 def summarize(spec_path: str | Path) -> Path:
     """Table (mean ± std, p-values) and plots of the finished runs of a spec; returns the table's path."""
     from ..simulate.metrics import shown
@@ -211,7 +221,7 @@ def summarize(spec_path: str | Path) -> Path:
     lines = [f"# {spec['name']}", "", spec.get("description", "").strip(), "",
              f"Regenerate: `{spec.get('command', 'sgunet experiment ' + str(spec_path))}`", "",
              f"{split} rollout RMSE ({metric}) from the best-validation checkpoint, mean ± std over seeds (n = seeds); "
-             f"{spec['steps']} training steps per run.", "",
+             f"{_steps_done(spec, results)}.", "",
              "| model | method | " + " | ".join("all data" if f == 1 else f"1/{f} data" for f in fractions) + " |",
              "|---|---|" + "---|" * len(fractions)]
     keys = sorted({(r["model"], r["method"], r.get("tag", "")) for r in results},
@@ -225,16 +235,17 @@ def summarize(spec_path: str | Path) -> Path:
         label = METHOD_LABELS.get(method, method) + (f" [{tag}]" if tag else "")
         lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
     evaluated = spec.get("evaluate", ["test"])
-    lines += ["", "| run | train traj | best valid (during training) | "
+    lines += ["", "| run | train traj | steps | best valid (during training) | "
               + " | ".join(f"{s} RMSE" for s in evaluated) + f" | {split}: rest | rigid follow | × rest | × rigid follow "
-              "| strain error × true | wall s |", "|---|---|---|" + "---|" * len(evaluated) + "---|---|---|---|---|---|"]
+              "| strain error × true | wall s |", "|---|---|---|---|" + "---|" * len(evaluated) + "---|---|---|---|---|---|"]
     for r in results:
         scores = " | ".join(f"{r['scores'][s][metric]['mean']:.4g}" if s in r["scores"] else "–" for s in evaluated)
         scores += "".join(f" | {r['scores'][split][k]['mean']:.4g}" if k in r["scores"].get(split, {}) else " | –"
                           for k in (f"rest_{metric}", f"follow_{metric}"))
         ratios = " | ".join(shown(r["scores"][split][k]["mean"]) if k in r["scores"].get(split, {}) else "–"
                             for k in RATIOS)
-        lines.append(f"| {r['id']} | {r['train_trajectories']} | {r['best_valid_rmse']:.4g} | {scores} | {ratios} | "
+        lines.append(f"| {r['id']} | {r['train_trajectories']} | {r.get('steps', '–')} | {r['best_valid_rmse']:.4g} | "
+                     f"{scores} | {ratios} | "
                      f"{r['wall_time_s']:.0f} |")
     for f in fractions:
         lines += _curve_pictures(spec["name"], results, keys, f, out)
