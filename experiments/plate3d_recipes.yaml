@@ -10,8 +10,9 @@ description: >
   plates; the 2D study found noise near one step best) and of MeshGraphNets' deforming-plate scale
   (0.003) instead of the default 0.0004; one pooling stage of ratio 8 instead of [4, 2]; the loss on
   relative motion along mesh edges (train.edge_loss=1: the errors that crumple a thin plate differ
-  between neighbours). Scored on all 20 test plates next to the trivial predictors, with the
-  mesh-edge strain error beside the position RMSE.
+  between neighbours). Scored on all 20 validation plates only (the recipe is chosen there; the
+  test split is left for the final numbers), next to the trivial predictors, with the mesh-edge
+  strain error beside the position RMSE.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -23,7 +24,7 @@ steps: 100000
 overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.valid_trajectories=5,
             train.checkpoint_every=250, train.log_every=50, train.valid_batch=4, train.lr=1.0e-3, train.lr_final=1.0e-5,
             train.lr_warmup=100, train.lr_schedule=cosine, model.node_displacement=false]
-evaluate: [valid, test]
+evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
 pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise3e3, pool8, edgeloss]}

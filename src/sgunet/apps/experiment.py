@@ -155,8 +155,9 @@ def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None
 
 
 def rollout_pictures(spec: dict) -> list[Path]:
-    """With ``pictures: {model: M, seed: S}`` in the spec: per fraction, the first test trajectory of
-    seed S's split rolled out by every finished untagged run of model M and seed S (one row per
+    """With ``pictures: {model: M, seed: S}`` in the spec: per fraction, the first trajectory of the
+    split the table scores (the first of ``evaluate``: test, or validation for a study that chooses
+    a recipe) of seed S's splits rolled out by every finished untagged run of model M and seed S (one row per
     method; with ``tags: [...]`` the runs of those grid tags instead, one row per tag) beside the
     ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``."""
     from ..viz.rollouts import render_rollouts
@@ -171,7 +172,7 @@ def rollout_pictures(spec: dict) -> list[Path]:
                 and (r["tag"] in tags if tags else not r["tag"])]
         runs = [str(r) for r in runs if (r / "best.pt").exists()]
         if runs:
-            item = experiment_splits(spec, want["seed"])["test"][0]
+            item = experiment_splits(spec, want["seed"])[spec.get("evaluate", ["test"])[0]][0]
             out = Path(spec["out"]) / f"rollout_{want['model']}_f{fraction}_s{want['seed']}"
             written += render_rollouts(runs, spec["data"], item, out, device="cpu")
     return written
