@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every experiment in priority order; each step resumes where an earlier call stopped (time budgets
-# and checkpoints), two runs at a time with one thread each. The input noise of experiments/pretrain.yaml
-# is the one experiments/pretrain_noise.yaml chose on validation (results/pretrain_noise/table.md).
+# and checkpoints), two runs at a time with one thread each. experiments/pretrain.yaml keeps the configs'
+# input noise: the screen of experiments/pretrain_noise.yaml ended level (results/pretrain_noise/table.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1
