@@ -10,7 +10,10 @@ description: >
   plates; the 2D study found noise near one step best) and of MeshGraphNets' deforming-plate scale
   (0.003) instead of the default 0.0004; one pooling stage of ratio 8 instead of [4, 2]; the loss on
   relative motion along mesh edges (train.edge_loss=1: the errors that crumple a thin plate differ
-  between neighbours). Scored on all 20 validation plates only (the recipe is chosen there; the
+  between neighbours); the last step's motion x^t - x^{t-1} as node inputs (model.history, with
+  noise on x^{t-1} of about two thirds of a step, data.history_noise_std=0.0012: on the default
+  run's validation plates repeating the true last step is a 0.08 relative one-step error against
+  the model's 0.44, results/plate3d_recipes/diagnostics/). Scored on all 20 validation plates only (the recipe is chosen there; the
   test split is left for the final numbers), next to the trivial predictors, with the mesh-edge
   strain error beside the position RMSE.
 command: sgunet experiment experiments/plate3d_recipes.yaml
@@ -27,7 +30,7 @@ overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.v
 evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
-pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise3e3, pool8, edgeloss]}
+pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise3e3, pool8, edgeloss, history]}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noclamp, overrides: [data.clamped_edges=false]}
@@ -35,3 +38,5 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3, overrides: [data.noise_std=0.003]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: pool8, overrides: ["model.ratios=[8]"]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: edgeloss, overrides: [train.edge_loss=1.0]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: history,
+     overrides: [model.history=true, data.history_noise_std=0.0012]}
