@@ -78,6 +78,46 @@ def test_resume_continues_identically(plate_data, tmp_path, extra):
             assert torch.equal(v, resumed[entry][k]), (entry, k)
 
 
+@pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM"])
+def test_a_signal_writes_last_after_the_step_under_way_and_the_run_resumes_identically(plate_data, tmp_path, signum):
+    import signal
+
+    import sgunet.train.loop as loop
+
+    c = cfg(extra=("train.checkpoint_every=100",))  # only the signal writes last.pt before the end
+    train(c, plate_data, tmp_path / "a", steps=20, progress=False)
+    full = load_checkpoint(tmp_path / "a" / "last.pt")
+
+    class Terminated(Exception):
+        pass
+
+    def terminated(*_):
+        raise Terminated
+
+    orig, sig = loop._training_step, getattr(signal, signum)
+
+    def step_then_signal(run, model, train_set, items, batch, step, device):
+        loss = orig(run, model, train_set, items, batch, step, device)
+        if step == 6:  # during the 7th step
+            os.kill(os.getpid(), sig)
+        return loss
+
+    previous = signal.signal(signal.SIGTERM, terminated)  # SIGTERM's handler of before takes its course
+    loop._training_step = step_then_signal
+    try:
+        with pytest.raises(KeyboardInterrupt if signum == "SIGINT" else Terminated):
+            train(c, plate_data, tmp_path / "b", steps=20, progress=False)
+    finally:
+        loop._training_step = orig
+        signal.signal(signal.SIGTERM, previous)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are put back
+    assert load_checkpoint(tmp_path / "b" / "last.pt")["step"] == 7
+    train(c, plate_data, tmp_path / "b", steps=20, resume=True, progress=False)
+    resumed = load_checkpoint(tmp_path / "b" / "last.pt")
+    for k, v in full["model"].items():
+        assert torch.equal(v, resumed["model"][k]), k
+
+
 def test_weight_average_follows_its_formula_and_restores_the_live_weights():
     module = torch.nn.Linear(1, 1, bias=False)
     with torch.no_grad():

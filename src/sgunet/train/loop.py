@@ -23,6 +23,7 @@ from .distributed import agreed, distributed, replicas_identical, run_device
 from .optim import TrainingClock, WeightAverage, adam, lr_factor
 from .runlog import RunLog
 from .samples import StepBatchSampler, pushforward_batch, training_batches, training_set, unrolled_loss
+from .signals import StopRequest
 
 log = logging.getLogger(__name__)
 
@@ -182,22 +183,29 @@ def _fit(run: Optimisation, train_set: TrajectoryDataset, valid_set: TrajectoryD
     run.clock.resume_at(run.start_wall_s)  # the budget counts training and validation, not the set-up
     # pushforward and unrolled losses need the model: their batches are built here
     workers = 0 if tc.pushforward > 0 or tc.unroll > 1 else tc.loader_workers
-    for items, batch in ([] if run.clock.spent() else training_batches(train_set, sampler, workers, device)):
-        runlog.losses.append(_training_step(run, model, train_set, items, batch, step, device))
-        step += 1
-        bar.update(1)
-        last = step == tc.steps or (run.clock.budget_s is not None and agreed(run.clock.spent(), world, device))
-        if rank == 0:
-            if step % tc.log_every == 0 or last:
-                runlog.interval(step, run.scheduler.get_last_lr()[0], bar, run.clock)
-            closing = run.clock.elapsed()
-            if step % tc.valid_every == 0 or last:
-                run.validate(valid_set, step, out, runlog)
-            if step % tc.checkpoint_every == 0 or last:
-                run.checkpoint(out / "last.pt", step)
-            run.clock.closing_s = max(run.clock.closing_s, run.clock.elapsed() - closing)
-        if last:
-            break
+    with StopRequest() as stop:  # SIGTERM / SIGINT: last.pt after the step under way, then the signal's course
+        for items, batch in ([] if run.clock.spent() else training_batches(train_set, sampler, workers, device)):
+            runlog.losses.append(_training_step(run, model, train_set, items, batch, step, device))
+            step += 1
+            bar.update(1)
+            if agreed(stop.signal is not None, world, device):
+                if rank == 0:
+                    run.checkpoint(out / "last.pt", step)
+                    log.warning("%s: stopped by signal %d at step %d; last.pt written (go on with --resume)",
+                                out, stop.signal or 0, step)
+                stop.deliver()
+            last = step == tc.steps or (run.clock.budget_s is not None and agreed(run.clock.spent(), world, device))
+            if rank == 0:
+                if step % tc.log_every == 0 or last:
+                    runlog.interval(step, run.scheduler.get_last_lr()[0], bar, run.clock)
+                closing = run.clock.elapsed()
+                if step % tc.valid_every == 0 or last:
+                    run.validate(valid_set, step, out, runlog)
+                if step % tc.checkpoint_every == 0 or last:
+                    run.checkpoint(out / "last.pt", step)
+                run.clock.closing_s = max(run.clock.closing_s, run.clock.elapsed() - closing)
+            if last:
+                break
     bar.close()
     return step
 
