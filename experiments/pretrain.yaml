@@ -15,7 +15,7 @@ reshuffle: false
 steps: 200000
 overrides: [train.minutes=240, train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100, train.lr_schedule=cosine,
             model.node_displacement=false, train.valid_every=500, train.valid_trajectories=10,
-            train.checkpoint_every=250, train.log_every=50, train.valid_batch=8]
+            train.checkpoint_every=50, train.log_every=50, train.valid_batch=8]
 evaluate: [valid, test, train]
 evaluate_limit: 55
 evaluate_batch: 8  # trajectories rolled out together when scoring (the same numbers, faster)
