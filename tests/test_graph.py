@@ -192,3 +192,7 @@ def test_clamped_edges_can_be_left_out():
     # cells 0 and 1 have only clamped vertices: their shared edge goes, the edges to cell 3 stay
     assert (0, 1) in pairs(full.ee) and pairs(lean.ee) == pairs(full.ee) - {(0, 1)}
     assert np.array_equal(lean.me, full.me)
+    # the shape score counts the mesh's edges, whichever graph the model sees
+    from sgunet.simulate.rollout import scored_edges
+
+    assert pairs(scored_edges(lean)) == pairs(scored_edges(full)) == pairs(full.mm)

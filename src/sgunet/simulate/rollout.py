@@ -10,7 +10,7 @@ import torch
 
 from ..graph.builder import GraphBuilder
 from ..graph.hetero import MeshTopology, StaticGraph
-from ..mesh import OBSTACLE
+from ..mesh import OBSTACLE, cell_edges
 from .metrics import baseline_rmse, ratio, rollout_rmse, step_errors, strain_scores
 
 if TYPE_CHECKING:
@@ -106,10 +106,11 @@ def scored_nodes(topo: MeshTopology) -> np.ndarray:
 
 
 def scored_edges(topo: MeshTopology) -> np.ndarray:
-    """Mesh edges [2, E] whose strain counts in the shape score: each cell edge once, both ends scored."""
-    mm = topo.mm[:, topo.mm[0] < topo.mm[1]]
+    """Mesh edges [2, E] whose strain counts in the shape score: each cell edge once, both ends
+    scored; the mesh's edges, not the graph's (a graph without clamped edges is scored on the same)."""
+    edges = cell_edges(topo.cells).T
     keep = scored_nodes(topo)
-    return mm[:, keep[mm[0]] & keep[mm[1]]]
+    return edges[:, keep[edges[0]] & keep[edges[1]]]
 
 
 def score_rollout(case: SimulationCase, pred: np.ndarray, wall: float, keep_prediction: bool = False) -> dict:
