@@ -118,6 +118,20 @@ def test_a_signal_writes_last_after_the_step_under_way_and_the_run_resumes_ident
         assert torch.equal(v, resumed["model"][k]), k
 
 
+def test_a_stop_request_waits_for_the_step_unless_the_same_signal_comes_again():
+    import signal
+
+    from sgunet.train.signals import StopRequest
+
+    with StopRequest() as stop:
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGTERM)  # another kind (a pool terminating its workers): noted only
+        assert stop.signal == signal.SIGINT
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C again: at once
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 def test_weight_average_follows_its_formula_and_restores_the_live_weights():
     module = torch.nn.Linear(1, 1, bias=False)
     with torch.no_grad():

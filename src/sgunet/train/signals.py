@@ -1,7 +1,8 @@
 """Stopping a run without losing work: a SIGTERM (a scheduler's pre-emption, ``kill``) or SIGINT
 (Ctrl-C) during training is noted, the step under way finishes, the loop writes ``last.pt`` at
 that step, and then the signal takes its usual course (the process ends, or KeyboardInterrupt).
-A second signal acts at once, for a user who will not wait for a long validation."""
+The same signal a second time acts at once (a user who will not wait for a long validation); another
+kind after the first (the SIGTERM a process pool sends its workers after their Ctrl-C) waits too."""
 from __future__ import annotations
 
 import signal
@@ -28,7 +29,7 @@ class StopRequest:
         self._previous = {}
 
     def _note(self, signum: int, frame) -> None:
-        again, self.signal = self.signal is not None, signum
+        again, self.signal = self.signal == signum, self.signal or signum
         if again:
             self.deliver()
 
