@@ -8,7 +8,9 @@ description: >
   Rows: the default; no edges among clamped nodes (data.clamped_edges=false, as BSMS-GNN); input
   noise of about one load step (0.0015: the free nodes move 0.0009-0.0016 RMS per step of these
   plates; the 2D study found noise near one step best) and of MeshGraphNets' deforming-plate scale
-  (0.003) instead of the default 0.0004; one pooling stage of ratio 8 instead of [4, 2]; the loss on
+  (0.003) instead of the default 0.0004. The noise of one step bent the plate where the default
+  crumpled, so it got a second seed and the remaining levers are measured on top of it: one pooling
+  stage of ratio 8 instead of [4, 2]; the loss on
   relative motion along mesh edges (train.edge_loss=1: the errors that crumple a thin plate differ
   between neighbours); the last step's motion x^t - x^{t-1} as node inputs (model.history, with
   noise on x^{t-1} of about two thirds of a step, data.history_noise_std=0.0012: on the default
@@ -30,13 +32,15 @@ overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.v
 evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
-pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise3e3, pool8, edgeloss, history]}
+pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise3e3, noise15e4_edgeloss, noise15e4_pool8]}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noclamp, overrides: [data.clamped_edges=false]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4, overrides: [data.noise_std=0.0015]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise15e4, overrides: [data.noise_std=0.0015]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_history,
+     overrides: [data.noise_std=0.0015, model.history=true, data.history_noise_std=0.0012]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3, overrides: [data.noise_std=0.003]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: pool8, overrides: ["model.ratios=[8]"]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: edgeloss, overrides: [train.edge_loss=1.0]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: history,
-     overrides: [model.history=true, data.history_noise_std=0.0012]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_edgeloss,
+     overrides: [data.noise_std=0.0015, train.edge_loss=1.0]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_pool8,
+     overrides: [data.noise_std=0.0015, "model.ratios=[8]"]}
