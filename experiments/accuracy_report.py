@@ -17,17 +17,13 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from docblock import replace_block
 from sgunet.data.storage import TrajectoryStore
 from sgunet.mesh import OBSTACLE
 from sgunet.apps.experiment import experiment_splits, load_spec
 from sgunet.train.runlog import logged_losses
-from sgunet.simulate.metrics import baseline_rmse, mean_std
+from sgunet.simulate.metrics import baseline_rmse, mean_std_text
 from sgunet.viz.render import validation_curves
-
-
-def fmt(values, digits=4):
-    m = mean_std(values)
-    return f"{m['mean']:.{digits}g} ± {m['std']:.2g}"
 
 
 def long_runs(out: Path) -> list[Path]:
@@ -82,9 +78,9 @@ def seed_group_line(name: str, recs: list[dict]) -> str:
     return (f"`{name}` over {len(recs)} seeds ({', '.join(str(r['seed']) for r in recs)}; same command, "
             f"`--seed` changed): {', '.join(str(r['steps']) for r in recs)} steps in "
             f"{', '.join(f'{m:.1f}' for m in minutes)} min (max {max(minutes):.1f}); "
-            f"test RMSE {fmt([r['test']['rmse_all']['mean'] for r in recs])}; "
-            f"× rest {', '.join(f'{x:.3f}' for x in ratio)} = {fmt(ratio, 3)}×; "
-            f"× rigid follow {fmt([r['test']['rmse_all']['mean'] / r['test']['follow_rmse_all']['mean'] for r in recs], 3)}×")
+            f"test RMSE {mean_std_text([r['test']['rmse_all']['mean'] for r in recs])}; "
+            f"× rest {', '.join(f'{x:.3f}' for x in ratio)} = {mean_std_text(ratio, '.3g')}×; "
+            f"× rigid follow {mean_std_text([r['test']['rmse_all']['mean'] / r['test']['follow_rmse_all']['mean'] for r in recs], '.3g')}×")
 
 
 # the recipe choices made on these runs: (candidate row, the row it was measured against, what differs)
@@ -242,9 +238,9 @@ def main(spec_path="experiments/accuracy.yaml"):
         r10 = [r["scores"]["test"]["rmse_10"]["mean"] for r in rs]
         r50 = [r["scores"]["test"]["rmse_50"]["mean"] for r in rs]
         lines.append(
-            f"| {tag} | {len(rs)} | {fmt(b_end)} | {np.mean(b_end) / base['valid']['rest_rmse_all']:.3f} | {fmt(test)} | "
+            f"| {tag} | {len(rs)} | {mean_std_text(b_end)} | {np.mean(b_end) / base['valid']['rest_rmse_all']:.3f} | {mean_std_text(test)} | "
             f"{np.mean(test) / base['test']['rest_rmse_all']:.3f} | {np.mean(test) / base['test']['follow_rmse_all']:.3f} | "
-            f"{fmt(r1, 3)} | {fmt(r10, 3)} | {fmt(r50, 3)} | {np.mean(np.array(r50) / np.array(r1)):.1f} | "
+            f"{mean_std_text(r1, '.3g')} | {mean_std_text(r10, '.3g')} | {mean_std_text(r50, '.3g')} | {np.mean(np.array(r50) / np.array(r1)):.1f} | "
             f"{np.mean(r10) / base['test']['rest_rmse_10']:.3f} | {np.mean(r50) / base['test']['rest_rmse_50']:.3f} | "
             f"{np.mean(b1000):.4g} → {np.mean(b_end):.4g} ({100 * (1 - np.mean(b_end) / np.mean(b1000)):.0f}% better) | "
             f"{recipe_loss_spike(tag, rs, Path(spec['runs_dir'])):.1f} | "
@@ -330,7 +326,7 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         test, valid = [score(r, "test") for r in rs], [score(r, "valid") for r in rs]
         ratio = [score(r, "test") / r["scores"]["test"]["rest_rmse_all"]["mean"] for r in rs]
         growth = [r["scores"]["test"]["rmse_50"]["mean"] / r["scores"]["test"]["rmse_1"]["mean"] for r in rs]
-        lines.append(f"- `{tag}` ({len(rs)} seeds): best validation {fmt(valid)}; test {fmt(test)} = "
+        lines.append(f"- `{tag}` ({len(rs)} seeds): best validation {mean_std_text(valid)}; test {mean_std_text(test)} = "
                      f"{np.mean(ratio):.3f}× rest; rmse_50 / rmse_1 {np.mean(growth):.0f}; "
                      f"@10 / rest {np.mean([r['scores']['test']['rmse_10']['mean'] for r in rs]) / base['rest_rmse_10']:.2f}")
     for new, old, what in CHOICES:
@@ -356,9 +352,9 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
         t3 = [r["scores"]["test"] for r in runs3d]
         lines.append(f"- 3D plate (`experiments/accuracy3d.yaml`, {runs3d[0]['steps']} steps, "
                      f"{np.mean([r['wall_time_s'] for r in runs3d]) / 60:.0f} min of one shared core per run, "
-                     f"{len(runs3d)} seed{'s' if len(runs3d) > 1 else ''}): test {fmt([t['rmse_all']['mean'] for t in t3])} = "
-                     f"{fmt([t['rmse_all']['mean'] / t['follow_rmse_all']['mean'] for t in t3], 3)}× rigid follow, "
-                     f"{fmt([t['rmse_all']['mean'] / t['rest_rmse_all']['mean'] for t in t3], 3)}× rest")
+                     f"{len(runs3d)} seed{'s' if len(runs3d) > 1 else ''}): test {mean_std_text([t['rmse_all']['mean'] for t in t3])} = "
+                     f"{mean_std_text([t['rmse_all']['mean'] / t['follow_rmse_all']['mean'] for t in t3], '.3g')}× rigid follow, "
+                     f"{mean_std_text([t['rmse_all']['mean'] / t['rest_rmse_all']['mean'] for t in t3], '.3g')}× rest")
     warm = warm_unroll_lines(out)
     lines += [f"- {warm[0]}", *(f"  {line}" for line in warm[1:])] if warm else []
     lines += [f"- {line}" for line in growth_extrapolation(runs, out) if line]
@@ -373,12 +369,7 @@ def readme_block(spec_path="experiments/accuracy.yaml") -> list[str]:
 
 
 def update_doc() -> None:
-    readme = Path("docs/accuracy.md")
-    text = readme.read_text()
-    start, end = "<!-- accuracy:start -->", "<!-- accuracy:end -->"
-    head, rest = text.split(start)
-    _, tail = rest.split(end)
-    readme.write_text(head + start + "\n" + "\n".join(readme_block()) + "\n" + end + tail)
+    replace_block("docs/accuracy.md", "accuracy", readme_block())
 
 
 def record_long(run_dir: str, out: str = "results/accuracy") -> None:

@@ -11,17 +11,12 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
+from docblock import replace_block
+from sgunet.simulate.metrics import mean_std_text
 
 OUT = Path("results/plate3d_recipes")
 DOC = Path("docs/accuracy.md")
-MARKS = ("<!-- plate3d:start -->", "<!-- plate3d:end -->")
 STEPS_SHOWN = (0, 10, 50, 98)
-
-
-def mean_std(values) -> str:
-    v = np.asarray(values, float)
-    return f"{v.mean():.4g}" if len(v) == 1 else f"{v.mean():.4g} ± {v.std(ddof=1):.2g}"
 
 
 def row_lines(runs: list[dict]) -> list[str]:
@@ -37,11 +32,11 @@ def row_lines(runs: list[dict]) -> list[str]:
         lines.append(
             f"- `{tag}` ({len(rs)} seed{'s' if len(rs) > 1 else ''}; {steps} steps in {minutes} min of wall time, scoring included): "
             f"validation RMSE "
-            f"{mean_std([s['rmse_all']['mean'] for s in v])} = {mean_std([s['rmse_vs_follow']['mean'] for s in v])}× "
-            f"rigid follow, {mean_std([s['rmse_vs_rest']['mean'] for s in v])}× rest; strain error "
-            f"{mean_std([s['strain_rmse']['mean'] for s in v])} = {mean_std([s['strain_vs_true']['mean'] for s in v])}× "
-            f"the true strains' RMS ({mean_std([s['true_strain_rms']['mean'] for s in v])})"
-            + "".join(f"; at step {step}: {mean_std([h['valid_rmse'] for r in rs for h in r['history'] if h['step'] == step])}"
+            f"{mean_std_text([s['rmse_all']['mean'] for s in v])} = {mean_std_text([s['rmse_vs_follow']['mean'] for s in v])}× "
+            f"rigid follow, {mean_std_text([s['rmse_vs_rest']['mean'] for s in v])}× rest; strain error "
+            f"{mean_std_text([s['strain_rmse']['mean'] for s in v])} = {mean_std_text([s['strain_vs_true']['mean'] for s in v])}× "
+            f"the true strains' RMS ({mean_std_text([s['true_strain_rms']['mean'] for s in v])})"
+            + "".join(f"; at step {step}: {mean_std_text([h['valid_rmse'] for r in rs for h in r['history'] if h['step'] == step])}"
                       for step in shared))
     return lines
 
@@ -78,11 +73,7 @@ def block() -> list[str]:
 
 
 def update_doc() -> None:
-    text = DOC.read_text()
-    start, end = MARKS
-    head, rest = text.split(start)
-    _, tail = rest.split(end)
-    DOC.write_text(head + start + "\n" + "\n".join(block()) + "\n" + end + tail)
+    replace_block(DOC, "plate3d", block())
 
 
 if __name__ == "__main__":

@@ -8,9 +8,8 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from docblock import replace_block
 from sgunet.simulate.metrics import shown
-
-START, END = "<!-- results:start -->", "<!-- results:end -->"
 
 
 def shipped() -> list[str]:
@@ -68,10 +67,7 @@ def transfer(root: str, label: str) -> list[str]:
 def main() -> None:
     lines = shipped() + demo() + accuracy() + transfer("results", "measured on working models") + \
         transfer("results/first_round", "first round (400 steps per run, before two fixes)")
-    readme = Path("README.md")
-    head, rest = readme.read_text().split(START)
-    _, tail = rest.split(END)
-    readme.write_text(head + START + "\n" + "\n".join(lines) + "\n" + END + tail)
+    replace_block("README.md", "results", lines)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,9 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from docblock import replace_block
+from sgunet.simulate.metrics import mean_std_text
+
 PAPER_T2 = {("mgn", "scratch"): (0.062391, 0.064114, 0.070436), ("mgn", "first-n"): (0.056409, 0.057404, 0.058858),
             ("mgn", "uniform"): (0.054644, 0.055432, 0.060024), ("sgunet", "scratch"): (0.059615, 0.063806, 0.064714),
             ("sgunet", "first-n"): (0.057769, 0.059909, 0.061929),
@@ -38,7 +41,7 @@ def cell(runs, model, method, fraction, tag="", key="rmse_all"):
 
 
 def mean_std(v) -> str:
-    return f"{v.mean():.4g} ± {v.std(ddof=1) if len(v) > 1 else 0:.2g} (n={len(v)})" if len(v) else "not run"
+    return f"{mean_std_text(v)} (n={len(v)})" if len(v) else "not run"
 
 
 def gain(scratch, finetuned) -> float:
@@ -199,14 +202,10 @@ def update_doc(doc: Path):
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         main()
-    text = doc.read_text()
-    start, end = "<!-- experiments:start -->", "<!-- experiments:end -->"
-    head, rest = text.split(start)
-    _, tail = rest.split(end)
-    block = (f"{start}\nOutput of `python experiments/summary.py --root {ROOT}` (test rollout RMSE from the best-validation "
-             f"checkpoint, mean ± std over seeds; paper values beside ours — different data and units, so only the "
-             f"orderings compare):\n\n{buf.getvalue().strip()}\n{end}")
-    doc.write_text(head + block + tail)
+    replace_block(doc, "experiments", [
+        f"Output of `python experiments/summary.py --root {ROOT}` (test rollout RMSE from the best-validation "
+        "checkpoint, mean ± std over seeds; paper values beside ours — different data and units, so only the "
+        "orderings compare):", "", buf.getvalue().strip()])
 
 
 if __name__ == "__main__":

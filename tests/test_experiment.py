@@ -67,3 +67,27 @@ def test_steps_sentence_reports_the_steps_the_runs_reached():
     timed = [{"steps": 365, "stopped_by": "minutes"}, {"steps": 367, "stopped_by": "minutes"}]
     assert _steps_done({"steps": 200000}, timed) == "365–367 training steps per run (stopped by: minutes; at most 200000)"
     assert _steps_done({"steps": 6}, [{"steps": 6, "stopped_by": "steps"}]) == "6 training steps per run"
+
+
+def test_report_text_and_generated_blocks(tmp_path):
+    import sys
+    from pathlib import Path
+
+    import pytest
+
+    from sgunet.simulate.metrics import mean_std_text
+
+    assert mean_std_text([1.0, 3.0]) == "2 ± 1.4" and mean_std_text([0.123456]) == "0.1235"
+    assert mean_std_text([None]) == "n/a" and mean_std_text([0.5, 0.7], ".3g") == "0.6 ± 0.14"
+    sys.path.insert(0, str(Path(__file__).parents[1] / "experiments"))
+    try:
+        from docblock import replace_block
+    finally:
+        sys.path.pop(0)
+    doc = tmp_path / "doc.md"
+    doc.write_text("intro\n<!-- t:start -->\nold\n<!-- t:end -->\nafter\n")
+    replace_block(doc, "t", ["a", "b"])
+    assert doc.read_text() == "intro\n<!-- t:start -->\na\nb\n<!-- t:end -->\nafter\n"
+    with pytest.raises(ValueError, match="doc.md: needs one '<!-- u:start -->'"):
+        replace_block(doc, "u", ["x"])
+    assert list(tmp_path.iterdir()) == [doc]

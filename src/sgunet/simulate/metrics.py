@@ -91,3 +91,12 @@ def mean_std(values: Iterable[float | None]) -> dict:
 def shown(value: float | None, digits: str = ".3g") -> str:
     """A score as a table shows it: ``n/a`` for a ratio against a zero baseline."""
     return "n/a" if value is None else format(value, digits)
+
+
+def mean_std_text(values: Iterable[float | None], digits: str = ".4g") -> str:
+    """Scores over seeds as a report writes them: ``mean ± std`` (std to two digits), the value
+    alone for one seed, ``n/a`` for none."""
+    m = mean_std(values)
+    if m["n"] < 2:
+        return shown(m["mean"], digits)
+    return f"{format(m['mean'], digits)} ± {m['std']:.2g}"
