@@ -15,10 +15,12 @@ description: >
   between neighbours); the last step's motion x^t - x^{t-1} as node inputs (model.history, with
   noise on x^{t-1} of about two thirds of a step, data.history_noise_std=0.0012: on the default
   run's validation plates repeating the true last step is a 0.08 relative one-step error against
-  the model's 0.44, results/plate3d_recipes/diagnostics/). Scored on all 20 validation plates only (the recipe is chosen there; the
+  the model's 0.44, results/plate3d_recipes/diagnostics/). Then the same recipe fine-tuned from the
+  ABCD pre-training (experiments/pretrain.yaml, Uniform mapping) against from scratch: the shipped
+  3D model starts from whichever validation prefers. Scored on all 20 validation plates only (the recipe is chosen there; the
   test split is left for the final numbers), next to the trivial predictors, with the mesh-edge
   strain error beside the position RMSE.
-command: sgunet experiment experiments/plate3d_recipes.yaml
+command: sgunet experiment experiments/pretrain.yaml --only sgunet && sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
            options: {target_vertices: 500}}
@@ -32,6 +34,7 @@ overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.v
 evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
+pretrained: {sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}  # experiments/pretrain.yaml
 pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise3e3, noise15e4_edgeloss, noise15e4_pool8]}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
@@ -39,6 +42,7 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise15e4, overrides: [data.noise_std=0.0015]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_history,
      overrides: [data.noise_std=0.0015, model.history=true, data.history_noise_std=0.0012]}
+  - {models: [sgunet], methods: [uniform], fractions: [1], seeds: [1], tag: noise15e4, overrides: [data.noise_std=0.0015]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3, overrides: [data.noise_std=0.003]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_edgeloss,
      overrides: [data.noise_std=0.0015, train.edge_loss=1.0]}

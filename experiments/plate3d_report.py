@@ -20,17 +20,20 @@ STEPS_SHOWN = (0, 10, 50, 98)
 
 
 def row_lines(runs: list[dict]) -> list[str]:
-    """One line per tag: validation scores over its seeds, and the validation RMSE during training at
-    the steps every run reached (runs that shared a core with other work reached fewer steps in
-    their time budget; at equal steps they compare on equal training)."""
-    lines, tags = [], sorted({r.get("tag", "") for r in runs}, key=lambda t: (t != "default", t))
+    """One line per row (tag and method; scratch first): validation scores over its seeds, and the
+    validation RMSE during training at the steps every run reached (runs that shared a core with other
+    work reached fewer steps in their time budget; at equal steps they compare on equal training)."""
+    lines = []
+    rows = sorted({(r["method"], r.get("tag", "")) for r in runs},
+                  key=lambda mt: (mt[0] != "scratch", mt[1] != "default", mt[1], mt[0]))
     shared = sorted(set.intersection(*({h["step"] for h in r["history"]} for r in runs))) if runs else []
-    for tag in tags:
-        rs = [r for r in runs if r.get("tag", "") == tag]
+    for method, tag in rows:
+        rs = [r for r in runs if (r["method"], r.get("tag", "")) == (method, tag)]
+        name = f"`{tag}`" + ("" if method == "scratch" else f" fine-tuned from the ABCD pre-training ({method} mapping)")
         v = [r["scores"]["valid"] for r in rs]
         steps, minutes = ", ".join(str(r["steps"]) for r in rs), ", ".join(f"{r['wall_time_s'] / 60:.0f}" for r in rs)
         lines.append(
-            f"- `{tag}` ({len(rs)} seed{'s' if len(rs) > 1 else ''}; {steps} steps in {minutes} min of wall time, scoring included): "
+            f"- {name} ({len(rs)} seed{'s' if len(rs) > 1 else ''}; {steps} steps in {minutes} min of wall time, scoring included): "
             f"validation RMSE "
             f"{mean_std_text([s['rmse_all']['mean'] for s in v])} = {mean_std_text([s['rmse_vs_follow']['mean'] for s in v])}× "
             f"rigid follow, {mean_std_text([s['rmse_vs_rest']['mean'] for s in v])}× rest; strain error "

@@ -1,5 +1,6 @@
 import json
 
+import pytest
 import yaml
 
 from sgunet.apps.experiment import run_experiment, run_list, summarize
@@ -24,6 +25,11 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     assert run_experiment(pre, jobs=1) == ["sgunet_scratch_f1_s0"]
     ckpt = str(tmp_path / "runs" / "pre" / "sgunet_scratch_f1_s0" / "best.pt")
     grid = [{"models": ["sgunet"], "methods": ["scratch", "uniform"], "fractions": [1, 2], "seeds": [1]}]
+    missing = _spec(tmp_path, plate_data, "missing", grid, {"sgunet": str(tmp_path / "runs" / "none")})
+    with pytest.raises(ValueError, match=r"missing.yaml: pretrained.sgunet: .*none: neither a run folder.*pre-train first"):
+        run_experiment(missing, jobs=1)  # before any run: nothing trained, nothing written
+    assert not (tmp_path / "runs" / "missing").exists() and not (tmp_path / "results" / "missing").exists()
+    assert run_experiment(missing, jobs=1, only="scratch_f2") == ["sgunet_scratch_f2_s1"]
     ft = _spec(tmp_path, plate_data, "ft", grid, {"sgunet": ckpt})
     ft.write_text(yaml.safe_dump({**yaml.safe_load(ft.read_text()), "pictures": {"model": "sgunet", "seed": 1}}))
     ids = sorted(r["id"] for r in run_list(yaml.safe_load(ft.read_text())))
@@ -72,8 +78,6 @@ def test_steps_sentence_reports_the_steps_the_runs_reached():
 def test_report_text_and_generated_blocks(tmp_path):
     import sys
     from pathlib import Path
-
-    import pytest
 
     from sgunet.simulate.metrics import mean_std_text
 

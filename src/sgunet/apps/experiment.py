@@ -19,6 +19,8 @@ import yaml
 
 from ..atomic import atomic_write_text
 from ..parallel import spawn_pool
+from ..simulate.checkpoint import CheckpointError
+from ..simulate.shipped import resolve_checkpoint
 
 log = logging.getLogger(__name__)
 RATIOS = ("rmse_vs_rest", "rmse_vs_follow", "strain_vs_true")  # per-run columns beside the RMSE
@@ -135,9 +137,14 @@ def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None
                    precision: str | None = None) -> list[str]:
     """Generate missing data, then run every unfinished run of the spec, ``jobs`` at a time."""
     spec = load_spec(spec_path)
-    ensure_data(spec, jobs)
     pending = [r for r in run_list(spec) if not (Path(spec["out"]) / "runs" / f"{r['id']}.json").exists()
                and (only is None or only in r["id"])]
+    for model in sorted({r["model"] for r in pending if r["method"] != "scratch"}):
+        try:  # before any work: a fine-tuning run needs its pre-trained checkpoint
+            resolve_checkpoint(spec.get("pretrained", {}).get(model, ""))
+        except CheckpointError as e:
+            raise ValueError(f"{spec_path}: pretrained.{model}: {e} (pre-train first, or --only the scratch runs)") from None
+    ensure_data(spec, jobs)
     log.info("%s: %d runs to do", spec["name"], len(pending))
     done = []
     if jobs <= 1:
