@@ -20,5 +20,6 @@ done
 sgunet experiment experiments/table2.yaml --jobs 2 --only _f16_
 sgunet experiment experiments/ablations.yaml --jobs 2
 sgunet experiment experiments/plate3d_recipes.yaml --jobs 2
+sgunet experiment experiments/table3.yaml --jobs 2
 sgunet experiment experiments/table2.yaml --jobs 2
 python experiments/summary.py --doc docs/experiments.md

@@ -1,0 +1,32 @@
+name: table3
+description: >
+  Table 3 of the paper on our generated 3D deforming plate, scaled down, with the 3D recipe chosen
+  on validation by experiments/plate3d_recipes.yaml (input noise of about one load step, 0.0015;
+  warm-up + cosine LR from 1e-3 to 1e-5; no x^t - x^0 node features): {MGN, SguNet} (Table 1 rows)
+  x {scratch, FT Uniform} x {all, 1/4, 1/8} of the 120 training plates x 3 seeds, fine-tuned from
+  the ABCD-mini checkpoints of experiments/pretrain.yaml. The same data as the recipe study
+  (120 / 20 / 20 plates of 100 load steps, target_vertices 500), its splits kept (reshuffle: false)
+  so that the test plates stay unseen by the recipe choice. Each run: 1,500 steps at batch 2 (the
+  paper: 500k at batch 16), validation on 5 plates every 250 steps, the best-validation checkpoint
+  scored on all 20 test plates.
+command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/table3.yaml
+data: data/plate3d_v2
+generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
+           options: {target_vertices: 500}}
+out: results/table3
+runs_dir: runs/table3
+reshuffle: false
+steps: 1500
+overrides: [train.batch_size=2, train.valid_every=250, train.valid_trajectories=5, train.checkpoint_every=250,
+            train.log_every=50, train.valid_batch=4, train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100,
+            train.lr_schedule=cosine, model.node_displacement=false, data.noise_std=0.0015]
+evaluate: [test]
+evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
+models: {sgunet: sgunet_deforming_plate, mgn: mgn_deforming_plate}
+pretrained: {sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt, mgn: runs/pretrain/mgn_scratch_f1_s0/best.pt}
+pictures: {model: sgunet, seed: 1}  # per fraction: scratch and Uniform beside the ground truth
+grid:
+  # seed by seed, so that each finished block compares scratch and fine-tuned on the same seeds
+  - {models: [sgunet, mgn], methods: [scratch, uniform], fractions: [8, 4, 1], seeds: [1]}
+  - {models: [sgunet, mgn], methods: [scratch, uniform], fractions: [8, 4, 1], seeds: [2]}
+  - {models: [sgunet, mgn], methods: [scratch, uniform], fractions: [8, 4, 1], seeds: [3]}
