@@ -55,7 +55,7 @@ def compare_frames(rows: dict, cells: np.ndarray, mesh_pos: np.ndarray, steps: l
                                  projection="3d" if d == 3 else None)
             x = rows[label][s]
             _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax, box)
-            ax.set_title(f"{label}, t={s}", fontsize=9)
+            ax.set_title(f"{label}\nt={s}", fontsize=8)  # a run id is as wide as its column
     sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(0, vmax))
     fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="displacement magnitude")
     if title:
@@ -82,7 +82,7 @@ def animate(rows: dict, cells: np.ndarray, mesh_pos: np.ndarray, out: str | Path
             ax.clear()
             x = rows[label][t]
             _draw(ax, x, cells, np.linalg.norm(x - mesh_pos, axis=1), vmax, box)
-            ax.set_title(f"{label}, t={t}", fontsize=9)
+            ax.set_title(f"{label}\nt={t}", fontsize=8)
 
     anim = FuncAnimation(fig, frame, frames=range(0, num, stride))
     Path(out).parent.mkdir(parents=True, exist_ok=True)
