@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The main job: set up, then generate a small 2D plate data set, train SguNet and MGN, evaluate, report.
+# The main job: set up, then generate a small 2D plate data set, fine-tune the shipped abcd-mini and
+# train the same SguNet from scratch side by side, evaluate both beside the trivial predictors, report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
