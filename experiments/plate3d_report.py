@@ -38,7 +38,7 @@ def row_lines(runs: list[dict]) -> list[str]:
             f"{mean_std_text([s['rmse_all']['mean'] for s in v])} = {mean_std_text([s['rmse_vs_follow']['mean'] for s in v])}× "
             f"rigid follow, {mean_std_text([s['rmse_vs_rest']['mean'] for s in v])}× rest; strain error "
             f"{mean_std_text([s['strain_rmse']['mean'] for s in v])} = {mean_std_text([s['strain_vs_true']['mean'] for s in v])}× "
-            f"the true strains' RMS ({mean_std_text([s['true_strain_rms']['mean'] for s in v])})"
+            f"the true strains' RMS ({v[0]['true_strain_rms']['mean']:.2g}, the same plates for every row)"
             + "".join(f"; at step {step}: {mean_std_text([h['valid_rmse'] for r in rs for h in r['history'] if h['step'] == step])}"
                       for step in shared))
     return lines
