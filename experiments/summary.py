@@ -2,7 +2,8 @@
 
 Usage: python experiments/summary.py [--root results] [--doc FILE]
   --root: where the experiments' results are (results/first_round: the first round's)
-  --doc: rewrite FILE between its ``<!-- experiments:start/end -->`` markers instead of printing"""
+  --doc: rewrite FILE between its ``<!-- experiments:start/end -->`` markers (``<!-- first_round:... -->``
+         for --root results/first_round) instead of printing"""
 import contextlib
 import io
 import json
@@ -134,8 +135,16 @@ def welch(a, b) -> str:
 
 
 def claims(t2, pre):
-    """One plain statement per claim of the paper, with its p-value, whatever its sign."""
-    print("\n**The paper's claims on our data**\n")
+    """One plain statement per claim of the paper, with its p-value, whatever its sign (the heading
+    only once a claim can be tested)."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        claim_lines(t2, pre)
+    if buf.getvalue():
+        print("\n**The paper's claims on our data**\n\n" + buf.getvalue().rstrip())
+
+
+def claim_lines(t2, pre):
     for model in ("sgunet", "mgn"):
         a, b = cell(t2, model, "scratch", 16), cell(t2, model, "uniform", 16)
         if len(a) and len(b):
@@ -185,7 +194,8 @@ def main():
     grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8), limit=0.5, key="rmse_vs_follow",
                  what="rigid follow")
     ab = load("ablations")
-    print(f"\n**Ablations, 2D plate at 1/16** ({ROOT / 'ablations' / 'table.md'}" + (f"; {cost(ab)})" if ab else ")") + "\n")
+    if ab:
+        print(f"\n**Ablations, 2D plate at 1/16** ({ROOT / 'ablations' / 'table.md'}; {cost(ab)})\n")
     off = cell(t2, "sgunet", "uniform", 16)
     for tag in sorted({r.get("tag", "") for r in ab} - {""}):
         on = cell(ab, "sgunet", "uniform", 16, tag)
@@ -193,8 +203,9 @@ def main():
         print(f"- L2-SP, SguNet FT-Uniform: lambda = {lam:g} {mean_std(on)} vs lambda = 0 {mean_std(off)} ({welch(on, off)})")
     for method in ("scratch", "uniform"):
         pooled, flat = cell(t2, "sgunet", method, 16), cell(t2, "mgn", method, 16)
-        print(f"- DFS-pooling U-Net (SguNet) vs no U-Net (MGN, same encoder/decoder, equal parameters), {method}: "
-              f"{mean_std(pooled)} vs {mean_std(flat)}" + (f" ({welch(pooled, flat)})" if len(pooled) and len(flat) else ""))
+        if ab and len(pooled) and len(flat):
+            print(f"- DFS-pooling U-Net (SguNet) vs no U-Net (MGN, same encoder/decoder, equal parameters), {method}: "
+                  f"{mean_std(pooled)} vs {mean_std(flat)} ({welch(pooled, flat)})")
     claims(t2, pre)
 
 
@@ -202,7 +213,7 @@ def update_doc(doc: Path):
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         main()
-    replace_block(doc, "experiments", [
+    replace_block(doc, "experiments" if ROOT == Path("results") else ROOT.name, [
         f"Output of `python experiments/summary.py --root {ROOT}` (test rollout RMSE from the best-validation "
         "checkpoint, mean ± std over seeds; paper values beside ours — different data and units, so only the "
         "orderings compare):", "", buf.getvalue().strip()])
