@@ -114,7 +114,7 @@ def main():
             f"{scores_line(s, 'true_strain_rms')} |", "",
             "(The ÷ row is per trajectory, averaged; both trivial "
             "predictors keep the rest shape, so their strain error is the RMS of the true strains: "
-            f"the learned rollout's is {shown(s['strain_vs_true']['mean'])}× that.) Scored in "
+            f"the learned rollout's is {shown(s['strain_vs_true']['mean'])}× that, pooled over the trajectories.) Scored in "
             f"{scored_s:.0f} s on a CPU.", *(by_pool(fresh, args.fresh, args.split, args.pool) if args.pool else []), "",
             *[f"![{'rollout of fresh trajectory 0 beside the ground truth' if i == 0 else 'its RMSE against rollout step'}]"
               f"(../../../results/shipped/{p.name})" for i, p in enumerate(pictures[:2])], "",

@@ -428,3 +428,8 @@ def test_edge_strain_of_a_stretched_bar_and_a_rigid_motion():
     assert scores["strain_rmse"] == pytest.approx(expected) and scores["true_strain_rms"] == pytest.approx(expected)
     assert scores["strain_vs_true"] == pytest.approx(1.0)
     assert strain_scores(truth, truth, rest, edges)["strain_rmse"] == pytest.approx(0.0, abs=1e-12)
+    # over trajectories: a nearly rigid one (true strains 1e-9) does not blow the summary's ratio up
+    from sgunet.simulate.metrics import pooled_ratio
+
+    assert pooled_ratio([0.02, 0.01], [0.01, 1e-9]) == pytest.approx(np.sqrt(0.00025 / 0.00005))
+    assert pooled_ratio([0.1], [0.0]) is None

@@ -10,7 +10,7 @@ from ..config import RunConfig, known_keys
 from .checkpoint import check_compatible, load_checkpoint
 from .dataset import TrajectoryDataset, dataset_for
 from .device import resolve_device
-from .metrics import HORIZONS, mean_std
+from .metrics import HORIZONS, mean_std, pooled_ratio
 from .rollout import rollout_many, score_rollout
 from .shipped import resolve_checkpoint
 from .simulator import LearnedSimulator
@@ -69,7 +69,9 @@ def evaluate_run(run: str | Path, data: str | Path, split: str = "test", which: 
                  batch: int = 1, compile: bool = False) -> dict:
     """Rollout metrics of ``run`` (a run folder, checkpoint file or shipped name) on ``split`` (or on
     explicit ``items``): per trajectory, mean ± std of every scalar, and the mean RMSE per step
-    (``rmse_per_step`` [T-1], root of the mean squared error over trajectories). With
+    (``rmse_per_step`` [T-1], root of the mean squared error over trajectories). The summary's
+    ``strain_vs_true`` is the pooled ratio (RMS over trajectories of the strain error over that of the
+    true strains; no std): each trajectory keeps its own. With
     ``keep_predictions`` each per-trajectory record keeps its rollout [T, N, d] (for pictures,
     without rolling out again). ``compile``: see :func:`load_run`."""
     sim, cfg = load_run(run, which, device, precision, compile)
@@ -79,9 +81,12 @@ def evaluate_run(run: str | Path, data: str | Path, split: str = "test", which: 
     keys = [k for k in per[0] if k not in SERIES_KEYS]
     length = min(len(p["rmse_per_step"]) for p in per)
     curve = np.sqrt(np.mean([np.square(p["rmse_per_step"][:length]) for p in per], axis=0))
+    summary = {k: mean_std(p[k] for p in per) for k in keys}
+    if "strain_vs_true" in summary:  # pooled: a nearly rigid trajectory's own ratio divides by almost nothing
+        pooled = pooled_ratio([p["strain_rmse"] for p in per], [p["true_strain_rms"] for p in per])
+        summary["strain_vs_true"] = {"mean": pooled, "std": None, "n": len(per)}
     return {"run": str(run), "split": split, "checkpoint": which, "num_trajectories": len(per),
-            "summary": {k: mean_std(p[k] for p in per) for k in keys}, "rmse_per_step": curve.tolist(),
-            "per_trajectory": per}
+            "summary": summary, "rmse_per_step": curve.tolist(), "per_trajectory": per}
 
 
 def check_dimension(cfg: RunConfig, dataset: TrajectoryDataset, source: str) -> None:

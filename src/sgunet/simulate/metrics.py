@@ -79,6 +79,13 @@ def strain_scores(pred: np.ndarray, truth: np.ndarray, rest: np.ndarray, edges: 
     return {"strain_rmse": error, "true_strain_rms": scale, "strain_vs_true": ratio(error, scale)}
 
 
+def pooled_ratio(errors: Iterable[float], scales: Iterable[float]) -> float | None:
+    """RMS of per-trajectory errors over the RMS of their scales (None when the scales are all 0): a
+    ratio over a set of trajectories that one trajectory of a tiny scale cannot blow up, as the mean
+    of the per-trajectory ratios can."""
+    return ratio(float(np.sqrt(np.mean(np.square(list(errors))))), float(np.sqrt(np.mean(np.square(list(scales))))))
+
+
 def mean_std(values: Iterable[float | None]) -> dict:
     """{mean, std (ddof 1; 0 for one value), n} of some values; None values (ratios against a zero
     baseline) are left out, and with none left the mean and std are None."""
