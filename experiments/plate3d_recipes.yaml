@@ -9,7 +9,8 @@ description: >
   noise of about one load step (0.0015: the free nodes move 0.0009-0.0016 RMS per step of these
   plates; the 2D study found noise near one step best) and of MeshGraphNets' deforming-plate scale
   (0.003) instead of the default 0.0004. The noise of one step bent the plate where the default
-  crumpled, so it got a second seed and the remaining levers are measured on top of it: one pooling
+  crumpled, so it got a second seed and the remaining levers are measured on top of it (the last
+  step's motion as input, best on one seed, gets a second seed and the fine-tuned row): one pooling
   stage of ratio 8 instead of [4, 2]; the loss on
   relative motion along mesh edges (train.edge_loss=1: the errors that crumple a thin plate differ
   between neighbours); the last step's motion x^t - x^{t-1} as node inputs (model.history, with
@@ -40,9 +41,10 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noclamp, overrides: [data.clamped_edges=false]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise15e4, overrides: [data.noise_std=0.0015]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_history,
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise15e4_history,
      overrides: [data.noise_std=0.0015, model.history=true, data.history_noise_std=0.0012]}
-  - {models: [sgunet], methods: [uniform], fractions: [1], seeds: [1], tag: noise15e4, overrides: [data.noise_std=0.0015]}
+  - {models: [sgunet], methods: [uniform], fractions: [1], seeds: [1], tag: noise15e4_history,
+     overrides: [data.noise_std=0.0015, model.history=true, data.history_noise_std=0.0012]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3, overrides: [data.noise_std=0.003]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_edgeloss,
      overrides: [data.noise_std=0.0015, train.edge_loss=1.0]}
