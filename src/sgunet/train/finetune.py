@@ -27,7 +27,9 @@ def make_prepare(pretrained: str | Path, mapping: str, l2sp: float = 0.0, keep_i
         report = transfer_weights(model_state(ckpt), pretrained_model, simulator.model, mapping, keep_io)
         transferred = [n for n, r in report.items() if r["init"] != "random"]
         regularizer = L2SP(simulator.model, transferred, l2sp) if l2sp > 0 else None
-        return regularizer, {"transfer": {"pretrained": str(path), "mapping": mapping, "l2sp": l2sp, "tensors": report}}
+        # the source as given (a shipped name, a run folder), not where this machine keeps its file
+        return regularizer, {"transfer": {"pretrained": str(pretrained), "mapping": mapping, "l2sp": l2sp,
+                                          "tensors": report}}
 
     return prepare
 
