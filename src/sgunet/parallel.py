@@ -17,8 +17,13 @@ def spawn_pool(workers: int, **kwargs) -> Iterator[mp.pool.Pool]:
     becomes ``SystemExit(143)``, so leaving the ``with`` terminates the workers instead of orphaning them.
     Each worker keeps freed host memory, as the CLI's process does (:func:`keep_freed_host_memory`)."""
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    pool = mp.get_context("spawn").Pool(workers, keep_freed_host_memory, **kwargs)
     try:
-        with mp.get_context("spawn").Pool(workers, keep_freed_host_memory, **kwargs) as pool:
-            yield pool
+        yield pool
+        pool.close()  # finished work: let the workers exit on their own (a terminated one leaks its semaphores)
+    except BaseException:
+        pool.terminate()
+        raise
     finally:
+        pool.join()
         signal.signal(signal.SIGTERM, previous)
