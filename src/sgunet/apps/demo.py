@@ -138,7 +138,8 @@ def _write_report(out: Path, data: Path, gen: dict, summaries: dict, results: di
     gain = 1 - results["fine-tuned"]["summary"]["rmse_all"]["mean"] / first["rmse_all"]["mean"]
     lines += ["", f"Predictors that learn nothing, on the same test plates: every node at rest "
               f"{first['rest_rmse_all']['mean']:.4g}, free nodes rigidly following the obstacle "
-              f"{first['follow_rmse_all']['mean']:.4g} (the × rest and × rigid follow columns are per-trajectory ratios, averaged; the strain column is pooled over the plates). "
+              f"{first['follow_rmse_all']['mean']:.4g} (the × rest and × rigid follow columns are per-trajectory "
+              "ratios, averaged; the strain column is pooled over the plates). "
               f"Fine-tuning changed the test RMSE by {-100 * gain:+.1f}% against training from scratch.",
               "", f"Generation: {gen['written']} trajectories written ({gen['skipped']} already present), "
               f"{gen['replaced_seeds']} failed simulations replaced by new seeds. Evaluation: {times['evaluate']:.0f} s.",
