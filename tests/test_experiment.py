@@ -29,6 +29,9 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
     with pytest.raises(ValueError, match=r"missing.yaml: pretrained.sgunet: .*none: neither a run folder.*pre-train first"):
         run_experiment(missing, jobs=1)  # before any run: nothing trained, nothing written
     assert not (tmp_path / "runs" / "missing").exists() and not (tmp_path / "results" / "missing").exists()
+    unnamed = _spec(tmp_path, plate_data, "unnamed", grid)
+    with pytest.raises(ValueError, match=r"unnamed.yaml: pretrained.sgunet: missing"):
+        run_experiment(unnamed, jobs=1)
     assert run_experiment(missing, jobs=1, only="scratch_f2") == ["sgunet_scratch_f2_s1"]
     ft = _spec(tmp_path, plate_data, "ft", grid, {"sgunet": ckpt})
     ft.write_text(yaml.safe_dump({**yaml.safe_load(ft.read_text()), "pictures": {"model": "sgunet", "seed": 1}}))

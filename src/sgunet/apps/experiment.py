@@ -140,8 +140,11 @@ def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None
     pending = [r for r in run_list(spec) if not (Path(spec["out"]) / "runs" / f"{r['id']}.json").exists()
                and (only is None or only in r["id"])]
     for model in sorted({r["model"] for r in pending if r["method"] != "scratch"}):
+        if model not in spec.get("pretrained", {}):
+            raise ValueError(f"{spec_path}: pretrained.{model}: missing (a fine-tuning run of '{model}' "
+                             "needs its checkpoint)")
         try:  # before any work: a fine-tuning run needs its pre-trained checkpoint
-            resolve_checkpoint(spec.get("pretrained", {}).get(model, ""))
+            resolve_checkpoint(spec["pretrained"][model])
         except CheckpointError as e:
             raise ValueError(f"{spec_path}: pretrained.{model}: {e} (pre-train first, or --only the scratch runs)") from None
     ensure_data(spec, jobs)
