@@ -137,11 +137,9 @@ def welch(a, b) -> str:
 def claims(t2, pre):
     """One plain statement per claim of the paper, with its p-value, whatever its sign (the heading
     only once a claim can be tested)."""
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        claim_lines(t2, pre)
-    if buf.getvalue():
-        print("\n**The paper's claims on our data**\n\n" + buf.getvalue().rstrip())
+    lines = list(claim_lines(t2, pre))
+    if lines:
+        print("\n**The paper's claims on our data**\n\n" + "\n".join(lines))
 
 
 def claim_lines(t2, pre):
@@ -149,25 +147,25 @@ def claim_lines(t2, pre):
         a, b = cell(t2, model, "scratch", 16), cell(t2, model, "uniform", 16)
         if len(a) and len(b):
             g = gain(a.mean(), b.mean())
-            print(f"- FT-Uniform at least 10% better than scratch at 1/16 ({model}): {g:+.1f}%, {verdict(g >= 10)} "
-                  f"({welch(a, b)}, {len(a)} / {len(b)} seeds).")
+            yield (f"- FT-Uniform at least 10% better than scratch at 1/16 ({model}): {g:+.1f}%, {verdict(g >= 10)} "
+                   f"({welch(a, b)}, {len(a)} / {len(b)} seeds).")
     for model in ("sgunet", "mgn"):
         for f in (1, 8, 16):
             u, n = cell(t2, model, "uniform", f), cell(t2, model, "first-n", f)
             if len(u) and len(n):
-                print(f"- Uniform at least as good as First-N ({model}, {'all' if f == 1 else f'1/{f}'} data): "
-                      f"{u.mean():.4g} vs {n.mean():.4g}, {verdict(u.mean() <= n.mean())} ({welch(u, n)}).")
+                yield (f"- Uniform at least as good as First-N ({model}, {'all' if f == 1 else f'1/{f}'} data): "
+                       f"{u.mean():.4g} vs {n.mean():.4g}, {verdict(u.mean() <= n.mean())} ({welch(u, n)}).")
     for f in (1, 8, 16):
         sg, mg = cell(t2, "sgunet", "scratch", f), cell(t2, "mgn", "scratch", f)
         if len(sg) and len(mg):
-            print(f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} data): "
-                  f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}).")
+            yield (f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} data): "
+                   f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}).")
     runs = {r["model"]: r["scores"].get("test", r["scores"].get("valid")) for r in pre}
     if {"sgunet", "mgn"} <= set(runs):
         s, m = runs["sgunet"]["rmse_all"], runs["mgn"]["rmse_all"]
         p = stats.ttest_ind_from_stats(s["mean"], s["std"], s["n"], m["mean"], m["std"], m["n"], equal_var=False).pvalue
-        print(f"- Pre-trained SguNet at most pre-trained MGN's error on ABCD: {s['mean']:.4g} vs {m['mean']:.4g}, "
-              f"{verdict(s['mean'] <= m['mean'])} (Welch p = {p:.2g} over {s['n']} / {m['n']} held-out pairs, one seed each).")
+        yield (f"- Pre-trained SguNet at most pre-trained MGN's error on ABCD: {s['mean']:.4g} vs {m['mean']:.4g}, "
+               f"{verdict(s['mean'] <= m['mean'])} (Welch p = {p:.2g} over {s['n']} / {m['n']} held-out pairs, one seed each).")
 
 
 def pretrain_section(pre):
