@@ -16,7 +16,7 @@ for model in sgunet mgn; do
   python experiments/ship_pretrained.py $name runs/pretrain/${model}_scratch_f1_s0 \
     --data-command "$data_abcd" --train-command "sgunet experiment experiments/pretrain.yaml" \
     --fresh data/abcd_fresh --fresh-command "$fresh_abcd" \
-    --what "pre-trained on ABCD-mini, to fine-tune on a new part or load case" --pool 200
+    --what "Pre-trained on ABCD-mini, to fine-tune on a new part or load case" --pool 200
 done
 sgunet experiment experiments/table2.yaml --jobs 2 --only _f16_
 sgunet experiment experiments/ablations.yaml --jobs 2

@@ -90,7 +90,8 @@ def main():
                                device="cpu")
     params = parameter_count(build_model(cfg.model))
     core_hours = summary["wall_time_s"] / 3600
-    headline = (f"{args.what} {cfg.model.type} ({cfg.name}), {params:,} parameters, trained {summary['steps']:,} steps "
+    lead = args.what.rstrip(": ")  # "WHAT: MODEL (CONFIG), ..." whether or not WHAT ends with its colon
+    headline = (f"{lead + ': ' if lead else ''}{cfg.model.type} ({cfg.name}), {params:,} parameters, trained {summary['steps']:,} steps "
                 f"({core_hours:.1f} core-hours) on {summary['train_trajectories']} trajectories: on "
                 f"{fresh['num_trajectories']} freshly generated ones {shown(s['rmse_vs_rest']['mean'])}× the rest "
                 f"predictor, {shown(s['rmse_vs_follow']['mean'])}× rigid follow.").strip()
