@@ -16,7 +16,7 @@ overrides: [train.valid_every=500, train.valid_trajectories=20, train.checkpoint
 evaluate: [test]
 evaluate_batch: 8  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deformable_plate}
-pretrained: {sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}
+pretrained: {sgunet: abcd-mini}  # shipped from experiments/pretrain.yaml
 include: [{out: results/table2, fractions: [16]}]
 grid:
   - {models: [sgunet], methods: [uniform], fractions: [16], seeds: [1, 2, 3, 4, 5], l2sp: 0.001, tag: l2sp1e3}

@@ -35,7 +35,7 @@ overrides: [train.minutes=45, train.batch_size=2, train.valid_every=500, train.v
 evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
-pretrained: {sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}  # experiments/pretrain.yaml
+pretrained: {sgunet: abcd-mini}  # shipped from experiments/pretrain.yaml
 pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise3e3, noise15e4_edgeloss, noise15e4_pool8]}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}

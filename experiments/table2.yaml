@@ -17,7 +17,7 @@ overrides: [train.valid_every=500, train.valid_trajectories=20, train.checkpoint
 evaluate: [test]
 evaluate_batch: 8  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {mgn: mgn_deformable_plate, sgunet: sgunet_deformable_plate}
-pretrained: {mgn: runs/pretrain/mgn_scratch_f1_s0/best.pt, sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt}
+pretrained: {mgn: abcd-mini-mgn, sgunet: abcd-mini}  # shipped from experiments/pretrain.yaml
 pictures: {model: sgunet, seed: 1}  # per fraction: scratch, First-N and Uniform beside the ground truth
 grid:
   - {models: [sgunet, mgn], methods: [scratch, first-n, uniform], fractions: [16], seeds: [1, 2, 3, 4, 5]}

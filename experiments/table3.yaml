@@ -23,7 +23,7 @@ overrides: [train.batch_size=2, train.valid_every=250, train.valid_trajectories=
 evaluate: [test]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate, mgn: mgn_deforming_plate}
-pretrained: {sgunet: runs/pretrain/sgunet_scratch_f1_s0/best.pt, mgn: runs/pretrain/mgn_scratch_f1_s0/best.pt}
+pretrained: {sgunet: abcd-mini, mgn: abcd-mini-mgn}  # shipped from experiments/pretrain.yaml
 pictures: {model: sgunet, seed: 1}  # per fraction: scratch and Uniform beside the ground truth
 grid:
   # seed by seed, so that each finished block compares scratch and fine-tuned on the same seeds
