@@ -6,7 +6,7 @@ description: >
   mapping (the lambda = 0 counterpart is Table 2's "sgunet, Fine-tuned (uni)" row); DFS-pooling
   U-Net vs no U-Net at equal parameters: each SguNet row against the MGN row (the same encoder and
   decoder around a flat 6-block Processor: 566,724 parameters, SguNet's count), scratch and FT-Uniform.
-command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/table2.yaml && sgunet experiment experiments/ablations.yaml
+command: sgunet experiment experiments/table2.yaml && sgunet experiment experiments/ablations.yaml
 data: data/plate2d
 generate: {scenario: deformable_plate, splits: {train: 675, valid: 135, test: 135}, seed: 0}
 out: results/ablations

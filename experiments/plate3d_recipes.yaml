@@ -21,7 +21,7 @@ description: >
   3D model starts from whichever validation prefers. Scored on all 20 validation plates only (the recipe is chosen there; the
   test split is left for the final numbers), next to the trivial predictors, with the mesh-edge
   strain error beside the position RMSE.
-command: sgunet experiment experiments/pretrain.yaml --only sgunet && sgunet experiment experiments/plate3d_recipes.yaml
+command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
            options: {target_vertices: 500}}

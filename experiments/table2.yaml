@@ -3,11 +3,11 @@ description: >
   Table 2 of the paper on our generated 2D deformable plate (675 / 135 / 135 trajectories of 50
   steps, the continuity rule on, splits reshuffled per seed as appendix A says): {MGN, SguNet}
   (Table 1 rows, 566,724 parameters each) x {scratch, FT First-N, FT Uniform} x {all, 1/8, 1/16}
-  data, 3 seeds (5 at 1/16), fine-tuned from the ABCD-mini checkpoints of experiments/pretrain.yaml.
+  data, 3 seeds (5 at 1/16), fine-tuned from the shipped ABCD-mini checkpoints (abcd-mini, abcd-mini-mgn: experiments/pretrain.yaml).
   Each run: 4,000 steps at batch 8 with the configs' recipe (warm-up and cosine LR from 1e-3 to
   1e-5), validation on 20 trajectories every 500 steps, the best-validation checkpoint scored on
   all 135 test trajectories of its seed's split. Scaled down: the paper trains 20k steps at batch 16.
-command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/table2.yaml
+command: sgunet experiment experiments/table2.yaml
 data: data/plate2d
 generate: {scenario: deformable_plate, splits: {train: 675, valid: 135, test: 135}, seed: 0}
 out: results/table2

@@ -4,12 +4,12 @@ description: >
   on validation by experiments/plate3d_recipes.yaml (input noise of about one load step, 0.0015;
   warm-up + cosine LR from 1e-3 to 1e-5; no x^t - x^0 node features): {MGN, SguNet} (Table 1 rows)
   x {scratch, FT Uniform} x {all, 1/4, 1/8} of the 120 training plates x 3 seeds, fine-tuned from
-  the ABCD-mini checkpoints of experiments/pretrain.yaml. The same data as the recipe study
+  the shipped ABCD-mini checkpoints (abcd-mini, abcd-mini-mgn: experiments/pretrain.yaml). The same data as the recipe study
   (120 / 20 / 20 plates of 100 load steps, target_vertices 500), its splits kept (reshuffle: false)
   so that the test plates stay unseen by the recipe choice. Each run: 1,500 steps at batch 2 (the
   paper: 500k at batch 16), validation on 5 plates every 250 steps, the best-validation checkpoint
   scored on all 20 test plates.
-command: sgunet experiment experiments/pretrain.yaml && sgunet experiment experiments/table3.yaml
+command: sgunet experiment experiments/table3.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
            options: {target_vertices: 500}}
