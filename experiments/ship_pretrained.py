@@ -13,7 +13,9 @@ trivial predictors beside, to results/shipped/NAME_rollout*.png.
 """
 import argparse
 import json
+import os
 import platform
+import tempfile
 import time
 from pathlib import Path
 
@@ -23,7 +25,7 @@ from sgunet.config import RunConfig, known_keys
 from sgunet.models import build_model, parameter_count
 from sgunet.simulate.checkpoint import load_checkpoint, save_checkpoint
 from sgunet.simulate.evaluate import evaluate_run
-from sgunet.data.storage import TrajectoryStore
+from sgunet.data.storage import DataError, TrajectoryStore
 from sgunet.simulate.metrics import mean_std, shown
 from sgunet.simulate.shipped import PRETRAINED_DIR
 from sgunet.viz.rollouts import render_rollouts
@@ -71,23 +73,34 @@ def main():
     p.add_argument("--what", default="", help="one line: what the model is for")
     p.add_argument("--pool", type=int, help="size of the training pool of base geometries (ABCD)")
     args = p.parse_args()
+    for need in (args.run / "summary.json", args.run / "best.pt"):
+        if not need.is_file():
+            raise SystemExit(f"{need}: missing (is {args.run} a finished run folder?)")
+    try:
+        if not TrajectoryStore(args.fresh).split_entries(args.split):
+            raise SystemExit(f"{args.fresh}: split '{args.split}' holds no trajectories")
+    except DataError as e:
+        raise SystemExit(str(e)) from None
     summary = json.loads((args.run / "summary.json").read_text())
     state = load_checkpoint(args.run / "best.pt")
     cfg = RunConfig.from_dict(known_keys(state["config"]))
     out = PRETRAINED_DIR / f"{args.name}.pt"
-    save_checkpoint(out, {"config": state["config"], "model": state["model"], "step": state["step"],
-                          "best_valid": state["best_valid"], "history": state["history"]})
-    size_mb = out.stat().st_size / 2 ** 20
-    if size_mb > LIMIT_MB:
-        out.unlink()
-        raise SystemExit(f"{out}: {size_mb:.1f} MB, over the {LIMIT_MB} MB a shipped model may have")
-    t0 = time.perf_counter()
-    fresh = evaluate_run(out, args.fresh, args.split, device="cpu")
-    scored_s = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory(dir=PRETRAINED_DIR) as staging:
+        # scored from a staging copy, moved into place only once scoring succeeded: a failure ships nothing
+        staged = Path(staging) / out.name
+        save_checkpoint(staged, {"config": state["config"], "model": state["model"], "step": state["step"],
+                                 "best_valid": state["best_valid"], "history": state["history"]})
+        size_mb = staged.stat().st_size / 2 ** 20
+        if size_mb > LIMIT_MB:
+            raise SystemExit(f"{out}: {size_mb:.1f} MB, over the {LIMIT_MB} MB a shipped model may have")
+        t0 = time.perf_counter()
+        fresh = evaluate_run(staged, args.fresh, args.split, device="cpu")
+        scored_s = time.perf_counter() - t0
+        Path("results", "shipped").mkdir(parents=True, exist_ok=True)
+        pictures = render_rollouts([str(staged)], args.fresh, (args.split, 0),
+                                   Path("results", "shipped", f"{args.name}_rollout"), device="cpu")
+        os.replace(staged, out)
     s = fresh["summary"]
-    Path("results", "shipped").mkdir(parents=True, exist_ok=True)
-    pictures = render_rollouts([str(out)], args.fresh, (args.split, 0), Path("results", "shipped", f"{args.name}_rollout"),
-                               device="cpu")
     params = parameter_count(build_model(cfg.model))
     core_hours = summary["wall_time_s"] / 3600
     lead = args.what.rstrip(": ")  # "WHAT: MODEL (CONFIG), ..." whether or not WHAT ends with its colon

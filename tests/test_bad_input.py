@@ -141,3 +141,28 @@ def test_a_misspelt_experiment_spec_key_is_one_line(tmp_path, capsys):
     code, _, err = run(["experiment", str(path)], capsys)
     assert code == 2 and "unknown experiment spec key 'grid[0].seed'" in err
     assert not (tmp_path / "r").exists() and not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("case", ["no run", "no split"])
+def test_shipping_refuses_before_writing_anything(tmp_path, plates3d, case):
+    import subprocess
+    import sys
+
+    from sgunet.simulate.shipped import PRETRAINED_DIR
+
+    run_dir = tmp_path / "run"
+    if case == "no split":  # only the files' presence is checked before the data
+        run_dir.mkdir()
+        (run_dir / "summary.json").write_text("{}")
+        (run_dir / "best.pt").write_bytes(b"")
+    before = sorted(p.name for p in PRETRAINED_DIR.iterdir())
+    script = Path(__file__).parents[1] / "experiments" / "ship_pretrained.py"
+    r = subprocess.run([sys.executable, str(script), "refused", str(run_dir), "--data-command", "x",
+                        "--train-command", "y", "--fresh", str(plates3d), "--split", "nosuch",
+                        "--fresh-command", "z"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode != 0
+    message = r.stderr.strip().splitlines()
+    assert len(message) == 1, r.stderr
+    assert ("summary.json: missing" if case == "no run" else "no split 'nosuch'") in message[0]
+    assert sorted(p.name for p in PRETRAINED_DIR.iterdir()) == before
+    assert not (tmp_path / "results").exists()
