@@ -50,23 +50,28 @@ def accuracy() -> list[str]:
             "predictor on 20 test plates ([study](docs/accuracy.md))."]
 
 
-def transfer(root: str, label: str) -> list[str]:
-    runs = [json.loads(p.read_text()) for p in sorted(Path(root, "table2", "runs").glob("*.json"))]
+def transfer() -> list[str]:
+    runs = [json.loads(p.read_text()) for p in sorted(Path("results/table2/runs").glob("*.json"))]
     cells = {}
     for r in runs:
         cells.setdefault((r["model"], r["method"], r["fraction"]), []).append(r["scores"]["test"]["rmse_all"]["mean"])
-    a, b = np.array(cells.get(("sgunet", "scratch", 16), [])), np.array(cells.get(("sgunet", "uniform", 16), []))
-    if min(len(a), len(b)) < 2:
+    scratch = np.array(cells.get(("sgunet", "scratch", 16), []))
+    gains = []
+    for method, name in (("uniform", "Uniform"), ("first-n", "First-N")):
+        ft = np.array(cells.get(("sgunet", method, 16), []))
+        if min(len(scratch), len(ft)) < 2:
+            continue
+        p = stats.ttest_ind(scratch, ft, equal_var=False).pvalue
+        gains.append(f"fine-tuned ({name}) {ft.mean():.4g} ({100 * (scratch.mean() - ft.mean()) / scratch.mean():+.1f}%, "
+                     f"Welch p = {p:.2f}, {len(ft)} seeds)")
+    if not gains:
         return []
-    p = stats.ttest_ind(a, b, equal_var=False).pvalue
-    return [f"- Transfer, {label}: SguNet at 1/16 of the 2D data, fine-tuned (Uniform) "
-            f"{b.mean():.4g} vs from scratch {a.mean():.4g} ({100 * (a.mean() - b.mean()) / a.mean():+.1f}%, "
-            f"Welch p = {p:.2f}, {len(a)} / {len(b)} seeds) ([experiments](docs/experiments.md))."]
+    return [f"- Transfer (4,000 steps per run, 135 test trajectories): SguNet at 1/16 of the 2D data, from scratch {scratch.mean():.4g} "
+            f"({len(scratch)} seeds) vs " + ", ".join(gains) + " ([experiments](docs/experiments.md))."]
 
 
 def main() -> None:
-    lines = shipped() + demo() + accuracy() + transfer("results", "measured on working models") + \
-        transfer("results/first_round", "first round (400 steps per run, before two fixes)")
+    lines = shipped() + demo() + accuracy() + transfer()
     replace_block("README.md", "results", lines)
 
 
