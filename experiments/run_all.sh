@@ -22,7 +22,7 @@ sgunet experiment experiments/table2.yaml --jobs 2 --only _f16_
 sgunet experiment experiments/ablations.yaml --jobs 2
 sgunet experiment experiments/plate3d_recipes.yaml --jobs 2
 # the shipped 3D model: from scratch with the recipe the 3D study prefers on validation (noise15e4_history), all 120 training plates, 2 h of one core
-train_3d="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d --minutes 125 --steps 100000 --seed 1 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=1.0e-3 train.lr_final=1.0e-5 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.history=true data.history_noise_std=0.0012"
+train_3d="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d --minutes 120 --steps 100000 --seed 1 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=1.0e-3 train.lr_final=1.0e-5 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.history=true data.history_noise_std=0.0012"
 fresh_3d="sgunet generate deforming_plate --out data/plate3d_fresh --num 20 --split test --seed 41 --steps 100 --options '{\"target_vertices\": 500}'"
 [ -f runs/plate3d/summary.json ] || eval "$train_3d --resume"  # --resume: go on from last.pt if a run was stopped
 [ -f data/plate3d_fresh/meta.json ] || eval "$fresh_3d"
