@@ -66,7 +66,8 @@ def transfer() -> list[str]:
                      f"Welch p = {p:.2f}, {len(ft)} seeds)")
     if not gains:
         return []
-    return [f"- Transfer (4,000 steps per run, 135 test trajectories): SguNet at 1/16 of the 2D data, from scratch {scratch.mean():.4g} "
+    steps = " / ".join(f"{n:,}" for n in sorted({r["steps"] for r in runs}))
+    return [f"- Transfer ({steps} steps per run): SguNet at 1/16 of the 2D data, from scratch {scratch.mean():.4g} "
             f"({len(scratch)} seeds) vs " + ", ".join(gains) + " ([experiments](docs/experiments.md))."]
 
 
