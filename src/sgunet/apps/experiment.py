@@ -260,7 +260,7 @@ def summarize(spec_path: str | Path) -> Path:
                      f"{r['wall_time_s']:.0f} |")
     for f in fractions:
         lines += _curve_pictures(spec["name"], results, keys, f, out)
-        lines += [f"![test rollout, fraction 1/{f}]({p.name})" for p in sorted(out.glob(f"rollout_*_f{f}_s*.png"))]
+        lines += [f"![{split} rollout, fraction 1/{f}]({p.name})" for p in sorted(out.glob(f"rollout_*_f{f}_s*.png"))]
     path = out / "table.md"
     path.write_text("\n".join(lines) + "\n")
     return path
