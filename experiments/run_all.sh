@@ -20,6 +20,15 @@ for model in sgunet mgn; do
 done
 sgunet experiment experiments/table2.yaml --jobs 2 --only _f16_
 sgunet experiment experiments/ablations.yaml --jobs 2
+# the shipped 2D model: the config the 2D study prefers on validation (docs/accuracy.md), all 675 training plates of Table 2's data, 130 min of one core
+train_2d="sgunet train sgunet_deformable_plate_pool8 --data data/plate2d --out runs/plate2d --minutes 130 --steps 60000 --seed 1 train.valid_every=1000 train.valid_trajectories=20 train.checkpoint_every=500"
+fresh_2d="sgunet generate deformable_plate --out data/plate2d_fresh --num 40 --split test --seed 101"
+[ -f runs/plate2d/summary.json ] || eval "$train_2d --resume"
+[ -f data/plate2d_fresh/meta.json ] || eval "$fresh_2d"
+python experiments/ship_pretrained.py plate2d runs/plate2d \
+  --data-command "sgunet experiment experiments/table2.yaml (its generate section: data/plate2d)" \
+  --train-command "$train_2d" --fresh data/plate2d_fresh --fresh-command "$fresh_2d" \
+  --what "A 2D plate simulator"
 sgunet experiment experiments/plate3d_recipes.yaml --jobs 2
 # the shipped 3D model: from scratch with the recipe the 3D study prefers on validation (noise15e4_history), all 120 training plates, 2 h of one core
 train_3d="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d --minutes 120 --steps 100000 --seed 1 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=1.0e-3 train.lr_final=1.0e-5 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.history=true data.history_noise_std=0.0012"
