@@ -16,7 +16,12 @@ description: >
   between neighbours); the last step's motion x^t - x^{t-1} as node inputs (model.history, with
   noise on x^{t-1} of about two thirds of a step, data.history_noise_std=0.0012: on the default
   run's validation plates repeating the true last step is a 0.08 relative one-step error against
-  the model's 0.44, results/plate3d_recipes/diagnostics/). Then the same recipe fine-tuned from the
+  the model's 0.44, results/plate3d_recipes/diagnostics/). On top of the history, time noise
+  (data.time_noise=3: the plate's nodes, and their last step, from a step up to 3 before or after
+  the actuator's): the 2-hour history model's rollouts fall behind the truth from the first
+  contact on (at step 4 its step is 0.4x the true one, from the true state 0.76x) and its actuator
+  sinks into the plate, states that a plate at equilibrium with the actuator never shows in
+  training (results/plate3d_recipes/diagnostics/rollout_plate3d.json). Then the same recipe fine-tuned from the
   ABCD pre-training (experiments/pretrain.yaml, Uniform mapping) against from scratch: the shipped
   3D model starts from whichever validation prefers. Scored on all 20 validation plates only (the recipe is chosen there; the
   test split is left for the final numbers), next to the trivial predictors, with the mesh-edge
@@ -36,7 +41,7 @@ evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
 pretrained: {sgunet: abcd-mini}  # shipped from experiments/pretrain.yaml
-pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise3e3, noise15e4_edgeloss, noise15e4_pool8]}
+pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise15e4_history_time3, noise3e3, noise15e4_edgeloss, noise15e4_pool8]}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noclamp, overrides: [data.clamped_edges=false]}
@@ -45,6 +50,8 @@ grid:
      overrides: [data.noise_std=0.0015, model.history=true, data.history_noise_std=0.0012]}
   - {models: [sgunet], methods: [uniform], fractions: [1], seeds: [1], tag: noise15e4_history,
      overrides: [data.noise_std=0.0015, model.history=true, data.history_noise_std=0.0012]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_history_time3,
+     overrides: [data.noise_std=0.0015, model.history=true, data.history_noise_std=0.0012, data.time_noise=3]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3, overrides: [data.noise_std=0.003]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_edgeloss,
      overrides: [data.noise_std=0.0015, train.edge_loss=1.0]}

@@ -16,7 +16,7 @@ from sgunet.simulate.metrics import mean_std_text
 
 OUT = Path("results/plate3d_recipes")
 DOC = Path("docs/accuracy.md")
-STEPS_SHOWN = (0, 10, 50, 98)
+STEPS_SHOWN = (0, 3, 10, 50, 98)
 
 
 def row_lines(runs: list[dict]) -> list[str]:

@@ -265,6 +265,23 @@ def test_time_noise_takes_normal_nodes_from_a_nearby_step(plate_data):
     assert picked == {3, 4, 5, 6, 7}
 
 
+def test_time_noise_moves_the_history_with_the_shifted_state(plate_data):
+    """With history, x^{t-1} of a time-shifted sample is step t' - 1 at normal nodes (the plate's
+    own last step) and stays at t - 1 at kinematic nodes, like the state it goes with."""
+    ds = TrajectoryDataset(plate_data, "train", [], 0.12, time_noise=2, history=True)
+    world = ds.trajectory(0)["world_pos"].astype(np.float64)
+    normal = ds.topology(0).node_type == 0
+    shifts = set()
+    for seed in range(20):
+        x, prev = ds.noisy_state(0, 5, seed), ds.previous_state(0, 5, seed)
+        shifted = next(t for t in range(len(world)) if np.array_equal(x[normal], world[t][normal]))
+        np.testing.assert_array_equal(prev[normal], world[shifted - 1][normal])
+        np.testing.assert_array_equal(prev[~normal], world[4][~normal])
+        shifts.add(shifted - 5)
+    assert len(shifts) > 1
+    np.testing.assert_array_equal(ds.previous_state(0, 5), world[4])  # no seed: the stored step
+
+
 def test_smooth_noise_is_smooth_bounded_and_off_kinematic_nodes(plate_data):
     """Smooth noise: zero on kinematic nodes, RMS within [0, std], and far smoother over the mesh
     edges than white noise of the same RMS (neighbours move together, as a rollout's drift does)."""

@@ -43,6 +43,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             nearby step t' in [t - K, t + K] (kinematic nodes stay at t) before the Gaussian noise: an
             equilibrium state that lags behind or runs ahead of the obstacle, the kind of smooth, large
             error a rollout accumulates; the target x^{t+1} - input teaches the model to catch up.
+            With ``history`` the normal nodes of x^{t-1} come from step t' - 1, so the last step's
+            motion stays the plate's own, as a lagging rollout's does.
         smooth_noise_std: > 0 adds, after the Gaussian noise, a spatially smooth displacement field to
             the normal nodes: white noise averaged ``smooth_noise_hops`` times over the mesh edges
             (zero on kinematic nodes, so it fades towards clamps), rescaled to an RMS drawn uniformly
@@ -152,14 +154,18 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         rng = np.random.default_rng(noise_seed)
         normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
         if self.time_noise > 0:
-            other = int(np.clip(t + rng.integers(-self.time_noise, self.time_noise + 1), 0, len(world) - 1))
-            x_t[normal] = world[other][normal]
+            x_t[normal] = world[self._shifted_step(t, len(world), rng)][normal]
         if self.noise_std > 0:
             std = self.noise_std if self.noise_draw == "fixed" else rng.uniform(0.0, self.noise_std)
             x_t = x_t + rng.normal(0.0, std, x_t.shape) * normal[:, None]
         if self.smooth_noise_std > 0:
             x_t = x_t + self.smooth_noise(k, rng)
         return x_t  # the target x^{t+1} - x_t then corrects the noise
+
+    def _shifted_step(self, t: int, length: int, rng: np.random.Generator) -> int:
+        """The step t' of the time noise: the first draw of a sample's noise stream, so that
+        :meth:`previous_state` finds the same t' from the same seed."""
+        return int(np.clip(t + rng.integers(-self.time_noise, self.time_noise + 1), 0, length - 1))
 
     def smooth_noise(self, k: int, rng: np.random.Generator) -> np.ndarray:
         """Smooth random displacement of trajectory k's normal nodes [N, d] (see ``smooth_noise_std``)."""
@@ -194,13 +200,18 @@ class TrajectoryDataset(torch.utils.data.Dataset):
 
     def previous_state(self, k: int, t: int, noise_seed: int | None = None) -> np.ndarray | None:
         """The stored x^{t-1} of trajectory k (x^0 at t = 0) for the history inputs (None without
-        ``history``); with a ``noise_seed``, ``history_noise_std`` noise on the normal nodes."""
+        ``history``); with a ``noise_seed``, the normal nodes from step t' - 1 under time noise and
+        ``history_noise_std`` noise on them."""
         if not self.history:
             return None
-        x_prev = self.trajectory(k)["world_pos"][max(t - 1, 0)].astype(np.float64)
+        world = self.trajectory(k)["world_pos"]
+        x_prev = world[max(t - 1, 0)].astype(np.float64)
+        normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
+        if noise_seed is not None and self.time_noise > 0:
+            shifted = self._shifted_step(t, len(world), np.random.default_rng(noise_seed))
+            x_prev[normal] = world[max(shifted - 1, 0)][normal]
         if noise_seed is not None and self.history_noise_std > 0:
             rng = np.random.default_rng([noise_seed, 1])  # a stream apart from the noise on x^t
-            normal = ~np.isin(self.topology(k).node_type, KINEMATIC_TYPES)
             x_prev = x_prev + rng.normal(0.0, self.history_noise_std, x_prev.shape) * normal[:, None]
         return x_prev
 
