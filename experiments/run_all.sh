@@ -5,6 +5,16 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1
+
+# a shipped plate model: train it (unless finished; --resume goes on from last.pt if a run was stopped),
+# generate its fresh test plates (unless there), score it on them and write its card
+ship_plate() {  # name, run folder, training command, fresh-data command, fresh-data folder, data command, what it is
+  [ -f "$2/summary.json" ] || eval "$3 --resume"
+  [ -f "$5/meta.json" ] || eval "$4"
+  python experiments/ship_pretrained.py "$1" "$2" --data-command "$6" --train-command "$3" \
+    --fresh "$5" --fresh-command "$4" --what "$7"
+}
+
 sgunet experiment experiments/pretrain_noise.yaml --jobs 2
 sgunet experiment experiments/pretrain.yaml --jobs 2
 # each command is written once: run with eval, and shown as is on the model cards (copy-pasteable)
@@ -23,22 +33,15 @@ sgunet experiment experiments/ablations.yaml --jobs 2
 # the shipped 2D model: the config the 2D study prefers on validation (docs/accuracy.md), all 675 training plates of Table 2's data, 130 min of one core
 train_2d="sgunet train sgunet_deformable_plate_pool8 --data data/plate2d --out runs/plate2d --minutes 130 --steps 60000 --seed 1 train.valid_every=1000 train.valid_trajectories=20 train.checkpoint_every=500"
 fresh_2d="sgunet generate deformable_plate --out data/plate2d_fresh --num 40 --split test --seed 101"
-[ -f runs/plate2d/summary.json ] || eval "$train_2d --resume"
-[ -f data/plate2d_fresh/meta.json ] || eval "$fresh_2d"
-python experiments/ship_pretrained.py plate2d runs/plate2d \
-  --data-command "sgunet experiment experiments/table2.yaml (its generate section: data/plate2d)" \
-  --train-command "$train_2d" --fresh data/plate2d_fresh --fresh-command "$fresh_2d" \
-  --what "A 2D plate simulator"
+ship_plate plate2d runs/plate2d "$train_2d" "$fresh_2d" data/plate2d_fresh \
+  "sgunet experiment experiments/table2.yaml (its generate section: data/plate2d)" "A 2D plate simulator"
 sgunet experiment experiments/plate3d_recipes.yaml --jobs 2
 # the shipped 3D model: from scratch with the recipe the 3D study prefers on validation (noise15e4_history), all 120 training plates, 2 h of one core
 train_3d="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d --minutes 120 --steps 100000 --seed 1 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=1.0e-3 train.lr_final=1.0e-5 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.history=true data.history_noise_std=0.0012"
 fresh_3d="sgunet generate deforming_plate --out data/plate3d_fresh --num 20 --split test --seed 41 --steps 100 --options '{\"target_vertices\": 500}'"
-[ -f runs/plate3d/summary.json ] || eval "$train_3d --resume"  # --resume: go on from last.pt if a run was stopped
-[ -f data/plate3d_fresh/meta.json ] || eval "$fresh_3d"
-python experiments/ship_pretrained.py plate3d runs/plate3d \
-  --data-command "sgunet experiment experiments/plate3d_recipes.yaml (its generate section: data/plate3d_v2)" \
-  --train-command "$train_3d" --fresh data/plate3d_fresh --fresh-command "$fresh_3d" \
-  --what "A 3D plate simulator: a plate clamped at one end, bent by an actuator"
+ship_plate plate3d runs/plate3d "$train_3d" "$fresh_3d" data/plate3d_fresh \
+  "sgunet experiment experiments/plate3d_recipes.yaml (its generate section: data/plate3d_v2)" \
+  "A 3D plate simulator: a plate clamped at one end, bent by an actuator"
 sgunet experiment experiments/table3.yaml --jobs 2
 sgunet experiment experiments/table2.yaml --jobs 2
 python experiments/summary.py --doc docs/experiments.md
