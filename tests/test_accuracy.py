@@ -210,6 +210,19 @@ def test_batched_rollouts_equal_single_ones(plate_data, tmp_path):
     assert one["summary"]["rest_rmse_all"]["mean"] == many["summary"]["rest_rmse_all"]["mean"]
 
 
+@pytest.mark.parametrize("config", ["sgunet_deformable_plate", "mgn_deformable_plate"])
+def test_both_models_train_on_the_history_inputs_with_time_noise(plate_data, tmp_path, config):
+    """The 3D recipe's inputs (the last step's motion, time noise moving it) for both model kinds."""
+    from sgunet.config import load_config
+    from sgunet.simulate.checkpoint import load_checkpoint
+    from sgunet.train.loop import train
+
+    cfg = load_config(config, ["model.latent=16", "model.history=true", "data.history_noise_std=0.001",
+                               "data.time_noise=2", "train.batch_size=2", "train.valid_every=100"])
+    train(cfg, plate_data, tmp_path / "r", steps=2, progress=False, device="cpu")
+    assert load_checkpoint(tmp_path / "r" / "last.pt")["step"] == 2
+
+
 @pytest.mark.parametrize("history", [False, True])
 def test_rollout_engine_equals_the_step_by_step_host_path(plate_data, history):
     """``rollout_many`` (static graph part once, positions on the device) gives what building each
