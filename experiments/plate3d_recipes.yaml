@@ -19,7 +19,7 @@ description: >
   the model's 0.44, results/plate3d_recipes/diagnostics/). On top of the history, time noise
   (data.time_noise=3: the plate's nodes, and their last step, from a step up to 3 before or after
   the actuator's): the 2-hour history model's rollouts fall behind the truth from the first
-  contact on (at step 4 its step is 0.4x the true one, from the true state 0.76x) and its actuator
+  contact on (its steps there are shorter than the true ones, from the true state too) and its actuator
   sinks into the plate, states that a plate at equilibrium with the actuator never shows in
   training (results/plate3d_recipes/diagnostics/rollout_plate3d.json). Then the same recipe fine-tuned from the
   ABCD pre-training (experiments/pretrain.yaml, Uniform mapping) against from scratch: the shipped

@@ -212,7 +212,7 @@ def test_batched_rollouts_equal_single_ones(plate_data, tmp_path):
 
 @pytest.mark.parametrize("config", ["sgunet_deformable_plate", "mgn_deformable_plate"])
 def test_both_models_train_on_the_history_inputs_with_time_noise(plate_data, tmp_path, config):
-    """The 3D recipe's inputs (the last step's motion, time noise moving it) for both model kinds."""
+    """The last step's motion as inputs, with time noise moving it, for both model kinds."""
     from sgunet.config import load_config
     from sgunet.simulate.checkpoint import load_checkpoint
     from sgunet.train.loop import train
