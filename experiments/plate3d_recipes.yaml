@@ -25,7 +25,11 @@ description: >
   ABCD pre-training (experiments/pretrain.yaml, Uniform mapping) against from scratch: the shipped
   3D model starts from whichever validation prefers. Scored on all 20 validation plates only (the recipe is chosen there; the
   test split is left for the final numbers), next to the trivial predictors, with the mesh-edge
-  strain error beside the position RMSE.
+  strain error beside the position RMSE. Two levers aimed at that lag at the first contact, on top of
+  the noise of one step: each edge's vector after the actuator's prescribed step as edge inputs
+  (model.edge_lookahead: on a contact edge, how far the actuator would sink into the plate if the
+  plate did not give way), and the node loss weighted 10 times higher where contact edges end
+  (train.contact_weight=10: the few nodes where the load enters).
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -41,7 +45,7 @@ evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
 pretrained: {sgunet: abcd-mini}  # shipped from experiments/pretrain.yaml
-pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise15e4_history_time3, noise3e3, noise15e4_edgeloss, noise15e4_pool8]}
+pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise15e4_history_time3, noise3e3, noise15e4_edgeloss, noise15e4_pool8, noise15e4_lookahead, noise15e4_contact]}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noclamp, overrides: [data.clamped_edges=false]}
@@ -57,3 +61,7 @@ grid:
      overrides: [data.noise_std=0.0015, train.edge_loss=1.0]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_pool8,
      overrides: [data.noise_std=0.0015, "model.ratios=[8]"]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_contact,
+     overrides: [data.noise_std=0.0015, train.contact_weight=10]}

@@ -147,6 +147,31 @@ def test_edge_loss_scores_differences_along_mesh_edges(plate_data):
     assert 0 < one_kinematic < 1
 
 
+def test_contact_weight_weights_the_nodes_where_contact_edges_end(plate_data):
+    torch.manual_seed(0)
+    sim = LearnedSimulator(small_cfg())
+    weighted = LearnedSimulator(small_cfg(), contact_weight=2.0)
+    weighted.load_state_dict(sim.state_dict())
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
+    last = int(ds.offsets[1]) - 1  # late in trajectory 0: the obstacle presses on the plate
+    batch = ds[[(last, 0), (int(ds.offsets[1]) + 5, 0)]]
+    contact = batch.edge_sets["contact"].index
+    assert contact.shape[1] > 0
+    with torch.no_grad():
+        pred_mesh, pred_elem = sim._model(batch, sim._inputs(batch))
+        err_mesh = (pred_mesh - sim.normalizers.target_mesh(batch.target_mesh)).pow(2).sum(1)
+        err_elem = (pred_elem - sim.normalizers.target_elem(batch.target_elem)).pow(2).sum(1)
+        # by hand: 3 for the elements with a contact edge and for their vertices, 1 elsewhere
+        touching = set(contact.flatten().tolist())
+        near = {m for m, e in batch.edge_sets["me"].index.t().tolist() if e in touching}
+        w_mesh = torch.tensor([3.0 if i in near else 1.0 for i in range(batch.num_mesh)])
+        w_elem = torch.tensor([3.0 if i in touching else 1.0 for i in range(batch.num_elem)])
+        m, e = batch.mask_mesh, batch.mask_elem
+        expected = ((w_mesh * err_mesh)[m].sum() + (w_elem * err_elem)[e].sum()) / (w_mesh[m].sum() + w_elem[e].sum())
+        torch.testing.assert_close(weighted(batch), expected)
+        assert (w_mesh[m] > 1).any() and not torch.allclose(weighted(batch), sim(batch))
+
+
 def test_pushforward_inputs_are_the_models_own_step(plate_data):
     torch.manual_seed(0)
     sim = LearnedSimulator(small_cfg())

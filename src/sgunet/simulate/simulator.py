@@ -33,10 +33,12 @@ class LearnedSimulator(nn.Module):
     ``loss_and_delta`` and ``predict_delta`` give Delta x either way. ``edge_loss`` > 0 adds that
     weight times the MSE of the targets' differences along mesh edges (beyond the paper: errors
     that differ between neighbours are what crumples a thin plate, and they are a small part of
-    the per-node MSE)."""
+    the per-node MSE). ``contact_weight`` > 0 weights the node loss by 1 + that at element nodes with
+    a contact edge and at their vertices (beyond the paper: the load enters the plate there, and the
+    first contact is where a rollout starts to fall behind)."""
 
     def __init__(self, model_cfg: ModelConfig | dict, loss_on_elements: bool = True, precision: str = "fp32",
-                 edge_loss: float = 0.0):
+                 edge_loss: float = 0.0, contact_weight: float = 0.0):
         super().__init__()
         self.config = model_config(model_cfg)
         self.model = build_model(self.config)
@@ -44,6 +46,7 @@ class LearnedSimulator(nn.Module):
         self.normalizers = GraphNormalizers(input_sizes(self.config))
         self.loss_on_elements = loss_on_elements
         self.edge_loss = float(edge_loss)
+        self.contact_weight = float(contact_weight)
         self.precision = check_precision(precision)
         self.target = self.config.target
         self.displacement = displacement_columns(self.dim)
@@ -108,17 +111,30 @@ class LearnedSimulator(nn.Module):
             self.normalizers.target_elem.accumulate(target_elem[batch.mask_elem])
         pred_mesh, pred_elem = self._model(batch, inputs)
         scaled_mesh = self.normalizers.target_mesh(target_mesh)
+        weight_mesh, weight_elem = self._node_weights(batch)
         err_mesh = (pred_mesh - scaled_mesh) ** 2
-        total = err_mesh[batch.mask_mesh].sum()
-        count = batch.mask_mesh.sum()
+        total = (weight_mesh[:, None] * err_mesh)[batch.mask_mesh].sum()
+        count = weight_mesh[batch.mask_mesh].sum()
         if self.loss_on_elements:
             err_elem = (pred_elem - self.normalizers.target_elem(target_elem)) ** 2
-            total = total + err_elem[batch.mask_elem].sum()
-            count = count + batch.mask_elem.sum()
+            total = total + (weight_elem[:, None] * err_elem)[batch.mask_elem].sum()
+            count = count + weight_elem[batch.mask_elem].sum()
         loss = total / count.clamp(min=1)
         if self.edge_loss > 0:
             loss = loss + self.edge_loss * self._edge_error(batch, pred_mesh, scaled_mesh)
         return loss, self.normalizers.target_mesh.inverse(pred_mesh) - offset_mesh
+
+    def _node_weights(self, batch: GraphBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """Loss weight of each mesh node [N] and element node [C]: 1 + ``contact_weight`` at element
+        nodes with a contact edge and at their vertices, 1 elsewhere."""
+        device = batch.mask_mesh.device
+        touching_elem = torch.zeros(batch.num_elem, dtype=torch.bool, device=device)
+        touching_mesh = torch.zeros(batch.num_mesh, dtype=torch.bool, device=device)
+        if self.contact_weight > 0:
+            touching_elem[batch.edge_sets["contact"].index.flatten()] = True
+            mesh, elem = batch.edge_sets["me"].index
+            touching_mesh[mesh[touching_elem[elem]]] = True
+        return 1.0 + self.contact_weight * touching_mesh.float(), 1.0 + self.contact_weight * touching_elem.float()
 
     @staticmethod
     def _edge_error(batch: GraphBatch, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

@@ -36,7 +36,7 @@ class Optimisation:
         tc = cfg.train
         self.cfg = cfg
         torch.manual_seed(tc.seed)
-        self.simulator = LearnedSimulator(cfg.model, tc.loss_on_elements, tc.precision, tc.edge_loss)
+        self.simulator = LearnedSimulator(cfg.model, tc.loss_on_elements, tc.precision, tc.edge_loss, tc.contact_weight)
         self.regularizer, self.report = prepare(self.simulator) if prepare is not None else (None, None)
         self.simulator.to(device)
         if tc.compile:
@@ -133,7 +133,7 @@ def resolved_config(cfg: RunConfig | dict, steps: int | None = None, seed: int |
     for key in ("lr", "minutes"):
         if getattr(tc, key) is not None and getattr(tc, key) <= 0:
             raise ValueError(f"train.{key} must be positive, got {getattr(tc, key)}")
-    for key in ("edge_loss", "grad_clip"):
+    for key in ("edge_loss", "contact_weight", "grad_clip"):
         if getattr(tc, key) < 0:
             raise ValueError(f"train.{key} must be zero or positive, got {getattr(tc, key)}")
     if tc.unroll > 1 and (tc.pushforward or cfg.model.history):
