@@ -29,7 +29,8 @@ description: >
   the noise of one step: each edge's vector after the actuator's prescribed step as edge inputs
   (model.edge_lookahead: on a contact edge, how far the actuator would sink into the plate if the
   plate did not give way), and the node loss weighted 10 times higher where contact edges end
-  (train.contact_weight=10: the few nodes where the load enters).
+  (train.contact_weight=10: the few nodes where the load enters). The pooling of ratio 8 and the
+  contact weight, the best two rows on their first seed, together.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -45,7 +46,7 @@ evaluate: [valid]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate}
 pretrained: {sgunet: abcd-mini}  # shipped from experiments/pretrain.yaml
-pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise15e4_history_time3, noise3e3, noise15e4_edgeloss, noise15e4_pool8, noise15e4_lookahead, noise15e4_contact]}
+pictures: {model: sgunet, seed: 1, tags: [default, noclamp, noise15e4, noise15e4_history, noise15e4_history_time3, noise3e3, noise15e4_edgeloss, noise15e4_pool8, noise15e4_lookahead, noise15e4_contact, noise15e4_pool8_contact]}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: default}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noclamp, overrides: [data.clamped_edges=false]}
@@ -65,3 +66,5 @@ grid:
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_contact,
      overrides: [data.noise_std=0.0015, train.contact_weight=10]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_pool8_contact,
+     overrides: [data.noise_std=0.0015, "model.ratios=[8]", train.contact_weight=10]}
