@@ -112,29 +112,31 @@ class LearnedSimulator(nn.Module):
         pred_mesh, pred_elem = self._model(batch, inputs)
         scaled_mesh = self.normalizers.target_mesh(target_mesh)
         weight_mesh, weight_elem = self._node_weights(batch)
-        err_mesh = (pred_mesh - scaled_mesh) ** 2
-        total = (weight_mesh[:, None] * err_mesh)[batch.mask_mesh].sum()
-        count = weight_mesh[batch.mask_mesh].sum()
+        total = (weight_mesh[:, None] * (pred_mesh - scaled_mesh) ** 2).sum()
+        count = weight_mesh.sum()
         if self.loss_on_elements:
             err_elem = (pred_elem - self.normalizers.target_elem(target_elem)) ** 2
-            total = total + (weight_elem[:, None] * err_elem)[batch.mask_elem].sum()
-            count = count + weight_elem[batch.mask_elem].sum()
+            total = total + (weight_elem[:, None] * err_elem).sum()
+            count = count + weight_elem.sum()
         loss = total / count.clamp(min=1)
         if self.edge_loss > 0:
             loss = loss + self.edge_loss * self._edge_error(batch, pred_mesh, scaled_mesh)
         return loss, self.normalizers.target_mesh.inverse(pred_mesh) - offset_mesh
 
     def _node_weights(self, batch: GraphBatch) -> tuple[torch.Tensor, torch.Tensor]:
-        """Loss weight of each mesh node [N] and element node [C]: 1 + ``contact_weight`` at element
-        nodes with a contact edge and at their vertices, 1 elsewhere."""
-        device = batch.mask_mesh.device
-        touching_elem = torch.zeros(batch.num_elem, dtype=torch.bool, device=device)
-        touching_mesh = torch.zeros(batch.num_mesh, dtype=torch.bool, device=device)
+        """Loss weight of each mesh node [N] and element node [C]: 0 at nodes left out of the loss
+        (the masks), 1 + ``contact_weight`` at element nodes with a contact edge and at their
+        vertices, 1 elsewhere."""
+        weight_mesh, weight_elem = batch.mask_mesh.float(), batch.mask_elem.float()
         if self.contact_weight > 0:
+            touching_elem = torch.zeros_like(batch.mask_elem)
             touching_elem[batch.edge_sets["contact"].index.flatten()] = True
             mesh, elem = batch.edge_sets["me"].index
+            touching_mesh = torch.zeros_like(batch.mask_mesh)
             touching_mesh[mesh[touching_elem[elem]]] = True
-        return 1.0 + self.contact_weight * touching_mesh.float(), 1.0 + self.contact_weight * touching_elem.float()
+            weight_mesh = weight_mesh * (1.0 + self.contact_weight * touching_mesh.float())
+            weight_elem = weight_elem * (1.0 + self.contact_weight * touching_elem.float())
+        return weight_mesh, weight_elem
 
     @staticmethod
     def _edge_error(batch: GraphBatch, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
