@@ -2,8 +2,9 @@ name: table3
 description: >
   Table 3 of the paper on our generated 3D deforming plate, scaled down, with the 3D recipe chosen
   on validation by experiments/plate3d_recipes.yaml (input noise of about one load step, 0.0015;
-  the last step's motion as node inputs with noise of two thirds of a step on x^{t-1}, 0.0012;
-  warm-up + cosine LR from 1e-3 to 1e-5; no x^t - x^0 node features), the recipe of the shipped plate3d: {MGN, SguNet} (Table 1 rows)
+  each edge's vector after the actuator's prescribed step as edge inputs, model.edge_lookahead:
+  the lowest validation RMSE of the study at its end and at equal steps; warm-up + cosine LR from
+  1e-3 to 1e-5; no x^t - x^0 node features): {MGN, SguNet} (Table 1 rows)
   x {scratch, FT Uniform} x {all, 1/4, 1/8} of the 120 training plates x 3 seeds, fine-tuned from
   the shipped ABCD-mini checkpoints (abcd-mini, abcd-mini-mgn: experiments/pretrain.yaml). The same data as the recipe study
   (120 / 20 / 20 plates of 100 load steps, target_vertices 500), its splits kept (reshuffle: false)
@@ -21,7 +22,7 @@ steps: 1500
 overrides: [train.batch_size=2, train.valid_every=250, train.valid_trajectories=5, train.checkpoint_every=250,
             train.log_every=50, train.valid_batch=4, train.lr=1.0e-3, train.lr_final=1.0e-5, train.lr_warmup=100,
             train.lr_schedule=cosine, model.node_displacement=false, data.noise_std=0.0015,
-            model.history=true, data.history_noise_std=0.0012]
+            model.edge_lookahead=true]
 evaluate: [test]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate, mgn: mgn_deforming_plate}

@@ -141,7 +141,13 @@ def test_a_misspelt_experiment_spec_key_is_one_line(tmp_path, capsys):
     path.write_text(yaml.safe_dump(spec))
     code, _, err = run(["experiment", str(path)], capsys)
     assert code == 2 and "unknown experiment spec key 'grid[0].seed'" in err
-    assert not (tmp_path / "r").exists() and not (tmp_path / "runs").exists()
+    del spec["grid"][0]["seed"]
+    spec["grid"][0].update(seeds=[0], overrides=["train.contact_wieght=10"])
+    path.write_text(yaml.safe_dump(spec))
+    code, _, err = run(["experiment", str(path)], capsys)  # before generating data or training anything
+    assert code == 2 and f"{path}: run sgunet_scratch_f1_s0: " in err and "unknown config key 'train.contact_wieght'" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists() and not (tmp_path / "runs").exists() and not (tmp_path / "d").exists()
 
 
 @pytest.mark.parametrize("case", ["no run", "no split"])

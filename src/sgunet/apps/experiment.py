@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from ..atomic import atomic_write_text
+from ..config import RunConfig, load_config
 from ..parallel import spawn_pool
 from ..simulate.checkpoint import CheckpointError
 from ..simulate.shipped import resolve_checkpoint
@@ -63,6 +64,24 @@ def run_list(spec: dict) -> list[dict]:
     return runs
 
 
+def run_config(spec: dict, run: dict) -> RunConfig:
+    """The config of one run: its model's config with the spec's and then the grid row's overrides."""
+    return load_config(spec["models"][run["model"]], list(spec.get("overrides", [])) + run["overrides"])
+
+
+def check_runs(spec_path: str | Path, spec: dict, runs: list[dict]) -> None:
+    """Before any work: every run's model is named in ``models`` and its overrides make a valid config
+    (a misspelt override would otherwise stop the grid only when that run starts, hours in)."""
+    for run in runs:
+        if run["model"] not in spec["models"]:
+            raise ValueError(f"{spec_path}: run {run['id']}: model '{run['model']}' is not in models "
+                             f"(known: {', '.join(sorted(spec['models']))})")
+        try:
+            run_config(spec, run)
+        except (ValueError, FileNotFoundError) as e:
+            raise ValueError(f"{spec_path}: run {run['id']}: {e}") from None
+
+
 def _write_json(path: Path, obj) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, json.dumps(obj, indent=2))
@@ -80,14 +99,13 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     """Train and score one run (on ``device``, in ``precision``); returns its result record."""
     import torch
 
-    from ..config import load_config
     from ..simulate.evaluate import evaluate_run
     from ..train.finetune import make_prepare
     from ..train.loop import train
     from ..train.runlog import logged_losses
 
     torch.set_num_threads(1)
-    cfg = load_config(spec["models"][run["model"]], list(spec.get("overrides", [])) + run["overrides"])
+    cfg = run_config(spec, run)
     splits = experiment_splits(spec, run["seed"])
     prepare = None
     if run["method"] != "scratch":
@@ -139,6 +157,7 @@ def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None
     spec = load_spec(spec_path)
     pending = [r for r in run_list(spec) if not (Path(spec["out"]) / "runs" / f"{r['id']}.json").exists()
                and (only is None or only in r["id"])]
+    check_runs(spec_path, spec, pending)
     for model in sorted({r["model"] for r in pending if r["method"] != "scratch"}):
         if model not in spec.get("pretrained", {}):
             raise ValueError(f"{spec_path}: pretrained.{model}: missing (a fine-tuning run of '{model}' "
