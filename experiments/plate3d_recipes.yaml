@@ -21,7 +21,7 @@ description: >
   the actuator's): the 2-hour history model's rollouts fall behind the truth from the first
   contact on (its steps there are shorter than the true ones, from the true state too) and its actuator
   sinks into the plate, states that a plate at equilibrium with the actuator never shows in
-  training (results/plate3d_recipes/diagnostics/rollout_plate3d.json). Then the same recipe fine-tuned from the
+  training (results/plate3d_recipes/diagnostics/rollout_plate3d_history.json). Then the same recipe fine-tuned from the
   ABCD pre-training (experiments/pretrain.yaml, Uniform mapping) against from scratch: the shipped
   3D model starts from whichever validation prefers. Scored on all 20 validation plates only (the recipe is chosen there; the
   test split is left for the final numbers), next to the trivial predictors, with the mesh-edge

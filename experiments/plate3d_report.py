@@ -81,8 +81,9 @@ def diagnostic_lines() -> list[str]:
 
 def candidate_lines() -> list[str]:
     """One line per 2-hour training on all 120 plates (``results/plate3d_recipes/candidates/*.json``:
-    the run's summary and command): its validation RMSE during training (10 plates) at each
-    validation, the best one, and whether it is the shipped ``plate3d`` (the card's command)."""
+    the run's summary and command, and the scores on its model card when it was shipped): its
+    validation RMSE during training (10 plates) at each validation, the best one, whether it is the
+    shipped ``plate3d`` (the card's command) and its scores on the card's fresh plates."""
     shipped = json.loads(SHIPPED.read_text())["train_command"] if SHIPPED.exists() else None
     lines = []
     for path in sorted((OUT / "candidates").glob("*.json")):
@@ -91,7 +92,11 @@ def candidate_lines() -> list[str]:
         curve = ", ".join(f"{h['step']}: {h['valid_rmse']:.4g}" for h in s["history"])
         lines.append(f"- `{c['tag']}` ({'the shipped `plate3d`' if c['train_command'] == shipped else 'not shipped'}): "
                      f"{s['steps']} steps in {s['wall_time_s'] / 60:.0f} min of one core, best validation RMSE "
-                     f"{s['best_valid_rmse']:.4g}; at each validation (step: RMSE) {curve}")
+                     f"{s['best_valid_rmse']:.4g}; at each validation (step: RMSE) {curve}"
+                     + (f"; on its {c['fresh']['num_trajectories']} fresh plates (the card's): "
+                        f"{c['fresh']['summary']['rmse_vs_follow']['mean']:.3g}× rigid follow, "
+                        f"{c['fresh']['summary']['rmse_vs_rest']['mean']:.3g}× rest, strain error "
+                        f"{c['fresh']['summary']['strain_vs_true']['mean']:.3g}× the true strains" if "fresh" in c else ""))
     return lines
 
 

@@ -36,8 +36,8 @@ fresh_2d="sgunet generate deformable_plate --out data/plate2d_fresh --num 40 --s
 ship_plate plate2d runs/plate2d "$train_2d" "$fresh_2d" data/plate2d_fresh \
   "sgunet experiment experiments/table2.yaml (its generate section: data/plate2d)" "A 2D plate simulator"
 sgunet experiment experiments/plate3d_recipes.yaml --jobs 2
-# the shipped 3D model: from scratch with the recipe the 3D study prefers on validation (noise15e4_history), all 120 training plates, 2 h of one core
-train_3d="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d --minutes 120 --steps 100000 --seed 1 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=1.0e-3 train.lr_final=1.0e-5 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.history=true data.history_noise_std=0.0012"
+# the shipped 3D model: from scratch with the recipe the 3D study prefers on validation (noise15e4_lookahead), all 120 training plates, 2 h of one core
+train_3d="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d --minutes 120 --steps 100000 --seed 1 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=1.0e-3 train.lr_final=1.0e-5 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.edge_lookahead=true"
 fresh_3d="sgunet generate deforming_plate --out data/plate3d_fresh --num 20 --split test --seed 41 --steps 100 --options '{\"target_vertices\": 500}'"
 ship_plate plate3d runs/plate3d "$train_3d" "$fresh_3d" data/plate3d_fresh \
   "sgunet experiment experiments/plate3d_recipes.yaml (its generate section: data/plate3d_v2)" \
