@@ -170,10 +170,9 @@ def cmd_render(args: argparse.Namespace) -> int | None:
 
 def cmd_experiment(args: argparse.Namespace) -> int | None:
     """Run (or resume) an experiment grid, then write its table and plots."""
-    from .apps.experiment import check_runs, load_spec, run_experiment, run_list, summarize
+    from .apps.experiment import load_spec, run_experiment, summarize
 
-    spec = load_spec(args.spec)
-    check_runs(args.spec, spec, run_list(spec))  # before the log folder: a bad spec leaves nothing behind
+    spec = load_spec(args.spec, check=True)  # before the log folder: a bad spec leaves nothing behind
     _setup_logging(Path(spec["out"]))
     if args.summary_only:
         print(summarize(args.spec))

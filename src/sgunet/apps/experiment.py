@@ -34,9 +34,10 @@ SPEC_KEYS = {"name", "description", "command", "data", "generate", "out", "runs_
 GRID_KEYS = {"models", "methods", "fractions", "seeds", "overrides", "tag", "l2sp"}
 
 
-def load_spec(path: str | Path) -> dict:
+def load_spec(path: str | Path, check: bool = False) -> dict:
     """An experiment spec (YAML), checked for the keys every spec needs and for keys it cannot have
-    (a misspelt key would otherwise be ignored)."""
+    (a misspelt key would otherwise be ignored); with ``check``, also every run's config
+    (:func:`check_runs`)."""
     spec = yaml.safe_load(Path(path).read_text())
     for key in ("name", "data", "out", "runs_dir", "models", "steps", "grid"):
         if key not in spec:
@@ -46,6 +47,8 @@ def load_spec(path: str | Path) -> dict:
     if unknown:
         raise ValueError(f"{path}: unknown experiment spec key '{unknown[0]}' (known: {', '.join(sorted(SPEC_KEYS))}; "
                          f"in a grid row: {', '.join(sorted(GRID_KEYS))})")
+    if check:
+        check_runs(path, spec, run_list(spec))
     return spec
 
 
