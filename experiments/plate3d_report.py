@@ -79,24 +79,23 @@ def diagnostic_lines() -> list[str]:
     return lines
 
 
-def candidate_lines() -> list[str]:
+def candidate_lines(candidates: list[dict]) -> list[str]:
     """One line per 2-hour training on all 120 plates (``results/plate3d_recipes/candidates/*.json``:
     the run's summary and command, and the scores on its model card when it was shipped): its
     validation RMSE during training (10 plates) at each validation, the best one, whether it is the
     shipped ``plate3d`` (the card's command) and its scores on the card's fresh plates."""
     shipped = json.loads(SHIPPED.read_text())["train_command"] if SHIPPED.exists() else None
     lines = []
-    for path in sorted((OUT / "candidates").glob("*.json")):
-        c = json.loads(path.read_text())
-        s = c["summary"]
+    for c in candidates:
+        s, fresh = c["summary"], c.get("fresh")
         curve = ", ".join(f"{h['step']}: {h['valid_rmse']:.4g}" for h in s["history"])
         lines.append(f"- `{c['tag']}` ({'the shipped `plate3d`' if c['train_command'] == shipped else 'not shipped'}): "
                      f"{s['steps']} steps in {s['wall_time_s'] / 60:.0f} min of one core, best validation RMSE "
                      f"{s['best_valid_rmse']:.4g}; at each validation (step: RMSE) {curve}"
-                     + (f"; on its {c['fresh']['num_trajectories']} fresh plates (the card's): "
-                        f"{c['fresh']['summary']['rmse_vs_follow']['mean']:.3g}× rigid follow, "
-                        f"{c['fresh']['summary']['rmse_vs_rest']['mean']:.3g}× rest, strain error "
-                        f"{c['fresh']['summary']['strain_vs_true']['mean']:.3g}× the true strains" if "fresh" in c else ""))
+                     + (f"; on its {fresh['num_trajectories']} fresh plates (the card's): "
+                        f"{fresh['summary']['rmse_vs_follow']['mean']:.3g}× rigid follow, "
+                        f"{fresh['summary']['rmse_vs_rest']['mean']:.3g}× rest, strain error "
+                        f"{fresh['summary']['strain_vs_true']['mean']:.3g}× the true strains" if fresh else ""))
     return lines
 
 
@@ -109,7 +108,7 @@ def block() -> list[str]:
              "the row the levers are measured on top of, reached:"] + row_lines(runs)
             + ["", "Two-hour trainings on all 120 training plates, candidates for the shipped `plate3d` "
                    "(`results/plate3d_recipes/candidates/`; validation during training on 10 plates, so the "
-                   "numbers compare among these lines, not with the rows above):"] + candidate_lines()
+                   "numbers compare among these lines, not with the rows above):"] + candidate_lines(candidates)
             + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`):"]
             + diagnostic_lines()
             + ["", f"Compute of the finished rows: {sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over "

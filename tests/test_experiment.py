@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sgunet.apps.experiment import check_runs, load_spec, run_experiment, run_list, summarize
+from sgunet.apps.experiment import load_spec, run_experiment, run_list, summarize
 
 
 def _spec(tmp_path, plate_data, name, grid, pretrained=None):
@@ -104,7 +104,5 @@ def test_report_text_and_generated_blocks(tmp_path):
 @pytest.mark.parametrize("spec_path", sorted((Path(__file__).parents[1] / "experiments").glob("*.yaml")),
                          ids=lambda p: p.name)
 def test_every_shipped_spec_and_each_of_its_runs_configs_load(spec_path):
-    spec = load_spec(spec_path)
-    runs = run_list(spec)
+    runs = run_list(load_spec(spec_path, check=True))
     assert runs and len({r["id"] for r in runs}) == len(runs)  # run ids name their records: no two alike
-    check_runs(spec_path, spec, runs)

@@ -157,10 +157,9 @@ def ensure_data(spec: dict, workers: int) -> None:
 def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None, device: str | None = None,
                    precision: str | None = None) -> list[str]:
     """Generate missing data, then run every unfinished run of the spec, ``jobs`` at a time."""
-    spec = load_spec(spec_path)
+    spec = load_spec(spec_path, check=True)
     pending = [r for r in run_list(spec) if not (Path(spec["out"]) / "runs" / f"{r['id']}.json").exists()
                and (only is None or only in r["id"])]
-    check_runs(spec_path, spec, pending)
     for model in sorted({r["model"] for r in pending if r["method"] != "scratch"}):
         if model not in spec.get("pretrained", {}):
             raise ValueError(f"{spec_path}: pretrained.{model}: missing (a fine-tuning run of '{model}' "
