@@ -482,6 +482,12 @@ def test_edge_strain_of_a_stretched_bar_and_a_rigid_motion():
     expected = np.sqrt(np.mean(np.array([0.1, 0, 0.1, 0, diagonal]) ** 2))
     assert scores["strain_rmse"] == pytest.approx(expected) and scores["true_strain_rms"] == pytest.approx(expected)
     assert scores["strain_vs_true"] == pytest.approx(1.0)
+    # per step: the rigid motion misses the stretch at both steps; a rollout that has it at the
+    # first step only misses it at the second
+    np.testing.assert_allclose(scores["strain_per_step"], [expected, expected])
+    np.testing.assert_allclose(scores["true_strain_per_step"], [expected, expected])
+    early = strain_scores(np.stack([rest, stretched, moved]), truth, rest, edges)
+    np.testing.assert_allclose(early["strain_per_step"], [0.0, expected], atol=1e-12)
     assert strain_scores(truth, truth, rest, edges)["strain_rmse"] == pytest.approx(0.0, abs=1e-12)
     # over trajectories: a nearly rigid one (true strains 1e-9) does not blow the summary's ratio up
     from sgunet.simulate.metrics import pooled_ratio

@@ -19,12 +19,15 @@ def test_train_evaluate_render_export_finetune(plate_data, tmp_path, capsys):
     assert run(["train", "sgunet_deformable_plate", *FAST, "--data", str(plate_data), "--out", str(r),
                 "--steps", "4"], capsys)[0] == 0
     code, out, _ = run(["evaluate", str(r), "--data", str(plate_data), "--json"], capsys)
-    assert code == 0 and json.loads(out)["num_trajectories"] == 2
+    scores = json.loads(out)
+    assert code == 0 and scores["num_trajectories"] == 2
+    steps = len(scores["rmse_per_step"])
+    assert steps > 1 and len(scores["strain_per_step"]) == len(scores["true_strain_per_step"]) == steps
     assert (r / "eval_test.json").exists()
     code, out, _ = run(["render", str(r), "--data", str(plate_data), "--traj", "1", "--gif", "--vtk",
                         "--out", str(tmp_path / "pic")], capsys)
     assert code == 0 and (tmp_path / "pic.png").stat().st_size > 1000 and (tmp_path / "pic.gif").exists()
-    assert (tmp_path / "pic.xdmf").exists()
+    assert (tmp_path / "pic.xdmf").exists() and (tmp_path / "pic_strain.png").stat().st_size > 1000
     assert run(["export", "--data", str(plate_data), "--format", "vtk", "--out", str(tmp_path / "vtk")],
                capsys)[0] == 0
     code, out, _ = run(["render", str(r), "--data", str(plate_data), "--reshuffle", "1", "--split", "test",

@@ -274,7 +274,7 @@ def _evaluation_parsers(sub) -> None:
     s.add_argument("--steps", type=int, nargs="*", help="rollout steps to draw (default: the middle and the last)")
     s.add_argument("--gif", action="store_true", help="also write OUT.gif, an animation of the rollout")
     s.add_argument("--vtk", action="store_true", help="also write OUT.xdmf (ParaView): the first rollout, its error")
-    s.add_argument("--out", required=True, help="picture path without suffix: writes OUT.png and OUT_error.png")
+    s.add_argument("--out", required=True, help="picture path without suffix: writes OUT.png, OUT_error.png, OUT_strain.png")
     _engine(s, compile=True)
     s.set_defaults(fn=cmd_render)
 

@@ -21,6 +21,7 @@ from ..atomic import atomic_write_text
 from ..config import RunConfig, load_config
 from ..parallel import spawn_pool
 from ..simulate.checkpoint import CheckpointError
+from ..simulate.rollout import PER_STEP_KEYS
 from ..simulate.shipped import resolve_checkpoint
 
 log = logging.getLogger(__name__)
@@ -121,7 +122,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
         items = splits[split] if split != "train" else summary["train_items"]
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
                            device=device or "auto", batch=spec.get("evaluate_batch", 1))
-        scores[split] = {**res["summary"], "rmse_per_step": res["rmse_per_step"]}
+        scores[split] = {**res["summary"], **{key: res[key] for key in PER_STEP_KEYS}}
     # wall time: training and validation across every resume, plus this scoring
     return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
             "steps_budget": spec["steps"], "stopped_by": summary["stopped_by"],

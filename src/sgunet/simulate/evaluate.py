@@ -11,11 +11,11 @@ from .checkpoint import check_compatible, load_checkpoint
 from .dataset import TrajectoryDataset, dataset_for
 from .device import resolve_device
 from .metrics import HORIZONS, mean_std, pooled_ratio
-from .rollout import rollout_many, score_rollout
+from .rollout import PER_STEP_KEYS, rollout_many, score_rollout
 from .shipped import resolve_checkpoint
 from .simulator import LearnedSimulator
 
-SERIES_KEYS = ("trajectory", "rmse_per_step", "prediction")
+SERIES_KEYS = ("trajectory", "prediction") + PER_STEP_KEYS
 
 
 def load_run(run: str | Path, which: str = "best", device: str | None = "auto", precision: str | None = None,
@@ -69,7 +69,8 @@ def evaluate_run(run: str | Path, data: str | Path, split: str = "test", which: 
                  batch: int = 1, compile: bool = False) -> dict:
     """Rollout metrics of ``run`` (a run folder, checkpoint file or shipped name) on ``split`` (or on
     explicit ``items``): per trajectory, mean ± std of every scalar, and the mean RMSE per step
-    (``rmse_per_step`` [T-1], root of the mean squared error over trajectories). The summary's
+    (``rmse_per_step`` [T-1], root of the mean squared error over trajectories; the same for the
+    strain error and the true strains, ``strain_per_step``, ``true_strain_per_step``). The summary's
     ``strain_vs_true`` is the pooled ratio (RMS over trajectories of the strain error over that of the
     true strains; no std): each trajectory keeps its own. With
     ``keep_predictions`` each per-trajectory record keeps its rollout [T, N, d] (for pictures,
@@ -79,14 +80,20 @@ def evaluate_run(run: str | Path, data: str | Path, split: str = "test", which: 
     check_dimension(cfg, ds, str(run))
     per = score_dataset(sim, ds, limit, num_steps, batch, keep_predictions)
     keys = [k for k in per[0] if k not in SERIES_KEYS]
-    length = min(len(p["rmse_per_step"]) for p in per)
-    curve = np.sqrt(np.mean([np.square(p["rmse_per_step"][:length]) for p in per], axis=0))
     summary = {k: mean_std(p[k] for p in per) for k in keys}
     if "strain_vs_true" in summary:  # pooled: a nearly rigid trajectory's own ratio divides by almost nothing
         pooled = pooled_ratio([p["strain_rmse"] for p in per], [p["true_strain_rms"] for p in per])
         summary["strain_vs_true"] = {"mean": pooled, "std": None, "n": len(per)}
     return {"run": str(run), "split": split, "checkpoint": which, "num_trajectories": len(per),
-            "summary": summary, "rmse_per_step": curve.tolist(), "per_trajectory": per}
+            "summary": summary, **per_step_curves(per), "per_trajectory": per}
+
+
+def per_step_curves(per: list[dict]) -> dict[str, list[float]]:
+    """Each per-step series of :data:`~.rollout.PER_STEP_KEYS` over trajectories: the root of the
+    mean square at each step, up to the shortest rollout (empty where a series is)."""
+    length = min(len(p["rmse_per_step"]) for p in per)
+    return {key: np.sqrt(np.mean([np.square(p[key][:length]) for p in per], axis=0)).tolist()
+            if all(p[key] for p in per) else [] for key in PER_STEP_KEYS}
 
 
 def check_dimension(cfg: RunConfig, dataset: TrajectoryDataset, source: str) -> None:

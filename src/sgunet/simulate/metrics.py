@@ -69,14 +69,19 @@ def strain_scores(pred: np.ndarray, truth: np.ndarray, rest: np.ndarray, edges: 
     """The shape of a rollout: ``strain_rmse``, the RMS over steps 1.. and ``edges`` [2, E] of the
     predicted minus the true mesh-edge strain (:func:`edge_strains`); ``true_strain_rms``, the RMS
     of the true strains (what a predictor that keeps the rest shape, as both trivial ones do,
-    scores); ``strain_vs_true``, their ratio. A crumpled rollout has a strain error far above the
-    true strains even where its positions are close."""
+    scores); ``strain_vs_true``, their ratio; the same two RMS over edges at each step,
+    ``strain_per_step`` and ``true_strain_per_step`` [T-1] (whether the shape is wrong from the
+    first step or drifts). A crumpled rollout has a strain error far above the true strains even
+    where its positions are close."""
     if edges.shape[1] == 0 or len(pred) < 2:
-        return {"strain_rmse": 0.0, "true_strain_rms": 0.0, "strain_vs_true": None}
+        return {"strain_rmse": 0.0, "true_strain_rms": 0.0, "strain_vs_true": None,
+                "strain_per_step": [], "true_strain_per_step": []}
     true = edge_strains(truth[1:], rest, edges)
-    error = float(np.sqrt(np.mean((edge_strains(pred[1:], rest, edges) - true) ** 2)))
-    scale = float(np.sqrt(np.mean(true ** 2)))
-    return {"strain_rmse": error, "true_strain_rms": scale, "strain_vs_true": ratio(error, scale)}
+    squared = (edge_strains(pred[1:], rest, edges) - true) ** 2
+    error, scale = float(np.sqrt(squared.mean())), float(np.sqrt(np.mean(true ** 2)))
+    return {"strain_rmse": error, "true_strain_rms": scale, "strain_vs_true": ratio(error, scale),
+            "strain_per_step": np.sqrt(squared.mean(axis=1)).tolist(),
+            "true_strain_per_step": np.sqrt((true ** 2).mean(axis=1)).tolist()}
 
 
 def pooled_ratio(errors: Iterable[float], scales: Iterable[float]) -> float | None:

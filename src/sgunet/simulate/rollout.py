@@ -113,11 +113,14 @@ def scored_edges(topo: MeshTopology) -> np.ndarray:
     return edges[:, keep[edges[0]] & keep[edges[1]]]
 
 
+PER_STEP_KEYS = ("rmse_per_step", "strain_per_step", "true_strain_per_step")  # series [T-1] of a scored rollout
+
+
 def score_rollout(case: SimulationCase, pred: np.ndarray, wall: float, keep_prediction: bool = False) -> dict:
     """Scores of a rollout ``pred`` [T, N, d] of ``case``: ``rmse_all``, ``rmse_<h>``, the same RMSE of
     the trivial predictors (``rest_rmse_all``, ``follow_rmse_all``) and the learned/trivial ratios
-    (None where the trivial one is exact), the shape scores of :func:`~.metrics.strain_scores`,
-    the RMSE per step (``rmse_per_step`` [T-1]), timings; ``prediction`` if ``keep_prediction``."""
+    (None where the trivial one is exact), the shape scores of :func:`~.metrics.strain_scores`
+    (with their series per step), the RMSE per step (``rmse_per_step`` [T-1]), timings; ``prediction`` if ``keep_prediction``."""
     traj = case.trajectory
     truth = traj["world_pos"][: len(pred)].astype(np.float64)
     mask = scored_nodes(case.graph.topology)

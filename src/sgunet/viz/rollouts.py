@@ -20,15 +20,19 @@ def render_rollouts(runs: list[str], data: str | Path, item: tuple[str, int], ou
     """Roll stored trajectory ``item`` (split, position) out with every model of ``runs`` (run
     folders, ``.pt`` files or shipped names) and draw ``OUT.png`` (a row per model and the ground
     truth, at ``steps``: default the middle and the last), ``OUT_error.png`` (RMSE against rollout
-    step, the trivial predictors beside), with ``gif`` ``OUT.gif`` and with ``vtk`` ``OUT.xdmf``
+    step, the trivial predictors beside), ``OUT_strain.png`` (the mesh-edge strain error against
+    rollout step beside the true strains, which both trivial predictors score), with ``gif`` ``OUT.gif`` and with ``vtk`` ``OUT.xdmf``
     (the first model's rollout and its error). ``engine``: device, precision, compile. Returns the
     files written."""
-    preds, curves = {}, {}
+    preds, curves, strains = {}, {}, {}
     for run in runs:
         res = evaluate_run(run, data, item[0], items=[item], keep_predictions=True, **engine)
         record = res["per_trajectory"][0]
         preds[Path(run).name] = record.pop("prediction")
         curves[Path(run).name] = list(enumerate(record["rmse_per_step"], start=1))
+        strains[Path(run).name] = list(enumerate(record["strain_per_step"], start=1))
+        # both trivial predictors keep the rest shape: their strain error is the true strains
+        strains["true strains (both trivial)"] = list(enumerate(record["true_strain_per_step"], start=1))
     truth_rows = TrajectoryStore(data).load(*item)
     truth = truth_rows["world_pos"].astype(float)
     scored = truth_rows["node_type"] != OBSTACLE
@@ -41,6 +45,10 @@ def render_rollouts(runs: list[str], data: str | Path, item: tuple[str, int], ou
                               out.with_suffix(".png")),
                validation_curves(curves, out.with_name(out.stem + "_error.png"), title="RMSE against rollout step",
                                  xlabel="rollout step", ylabel="RMSE at that step")]
+    if any(strains.values()):
+        written.append(validation_curves(strains, out.with_name(out.stem + "_strain.png"),
+                                         title="mesh-edge strain error against rollout step",
+                                         xlabel="rollout step", ylabel="strain error (RMS over edges)"))
     if gif:
         written.append(animate(rows, truth_rows["cells"], truth_rows["mesh_pos"], out.with_suffix(".gif"),
                                stride=max(1, last // 40)))
