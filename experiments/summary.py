@@ -50,19 +50,21 @@ def gain(scratch, finetuned) -> float:
     return 100 * (scratch - finetuned) / scratch
 
 
-def table(runs, paper, fractions):
+def table(runs, paper, fractions, ratios):
+    """Our test RMSE per cell beside the paper's, with the ``ratios`` ({score key: column label})
+    that the runs recorded (the first round's recorded none)."""
     labels = ["all" if f == 1 else f"1/{f}" for f in fractions]
-    with_ratios = any("rmse_vs_rest" in r["scores"]["test"] for r in runs)
-    print("\n| model | method | " + " | ".join(f"{x} (ours)" + (" | × rest" if with_ratios else "") + f" | {x} (paper)"
-                                              for x in labels) + " |")
-    print("|---|---|" + ("---|---|---|" if with_ratios else "---|---|") * len(fractions))
+    ratios = {k: v for k, v in ratios.items() if any(k in r["scores"]["test"] for r in runs)}
+    print("\n| model | method | " + " | ".join(f"{x} (ours) | " + "".join(f"{v} | " for v in ratios.values())
+                                              + f"{x} (paper)" for x in labels) + " |")
+    print("|---|---|" + "---|" * (2 + len(ratios)) * len(fractions))
     for (model, method), values in paper.items():
         if not any(len(cell(runs, model, method, f)) for f in fractions):
             continue
         cells = []
         for f, p in zip(fractions, values):
-            ratio = cell(runs, model, method, f, key="rmse_vs_rest")
-            cells.append(mean_std(cell(runs, model, method, f)) + (f" | {mean_std(ratio)}" if with_ratios else "") + f" | {p}")
+            extra = "".join(f" | {mean_std(cell(runs, model, method, f, key=k))}" for k in ratios)
+            cells.append(mean_std(cell(runs, model, method, f)) + extra + f" | {p}")
         print(f"| {model} | {method} | " + " | ".join(cells) + " |")
 
 
@@ -111,12 +113,13 @@ def trivial(name, runs):
               f"rest {b['rest']['mean']:.4g}, rigid follow of the obstacle {b['follow']['mean']:.4g}")
 
 
-def grid_section(name, title, paper, fractions, limit=None, key="rmse_vs_rest", what="the rest predictor"):
+def grid_section(name, title, paper, fractions, limit=None, key="rmse_vs_rest", what="the rest predictor",
+                 ratios=None):
     """Table, gains over scratch and trivial baselines of one grid; returns its runs."""
     runs = load(name)
     if runs:
         print(f"\n**{title}** ({ROOT / name / 'table.md'}; {cost(runs)})")
-        table(runs, paper, fractions)
+        table(runs, paper, fractions, ratios or {"rmse_vs_rest": "× rest"})
         print()
         improvements(runs, paper, fractions)
         if limit is not None:
@@ -134,10 +137,10 @@ def welch(a, b) -> str:
     return f"Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.2g}" if min(len(a), len(b)) > 1 else "no test: one seed"
 
 
-def claims(t2, pre):
+def claims(t2, pre, t3):
     """One plain statement per claim of the paper, with its p-value, whatever its sign (the heading
     only once a claim can be tested)."""
-    lines = list(claim_lines(t2, pre))
+    lines = list(claim_lines(t2, pre)) + list(claim_lines_3d(t3))
     if lines:
         print("\n**The paper's claims on our data**\n\n" + "\n".join(lines))
 
@@ -168,6 +171,16 @@ def claim_lines(t2, pre):
                f"{verdict(s['mean'] <= m['mean'])} (Welch p = {p:.2g} over {s['n']} / {m['n']} held-out pairs, one seed each).")
 
 
+def claim_lines_3d(t3):
+    """Table 3's claim: FT-Uniform better than scratch at 1/8 of the 3D training plates."""
+    for model in ("sgunet", "mgn"):
+        a, b = cell(t3, model, "scratch", 8), cell(t3, model, "uniform", 8)
+        if len(a) and len(b):
+            g, ref = gain(a.mean(), b.mean()), gain(PAPER_T3[(model, "scratch")][2], PAPER_T3[(model, "uniform")][2])
+            yield (f"- FT-Uniform better than scratch at 1/8 of the 3D plates ({model}; paper {ref:+.2f}%): "
+                   f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} / {len(b)} seeds).")
+
+
 def pretrain_section(pre):
     for r in pre:
         s = r["scores"]
@@ -189,8 +202,8 @@ def main():
         print(f"**Pre-training on ABCD-mini** ({ROOT / 'pretrain' / 'table.md'})\n")
         pretrain_section(pre)
     t2 = grid_section("table2", "Table 2, 2D deformable plate", PAPER_T2, (1, 8, 16), limit=0.30)
-    grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8), limit=0.5, key="rmse_vs_follow",
-                 what="rigid follow")
+    t3 = grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8), limit=0.5, key="rmse_vs_follow",
+                      what="rigid follow", ratios={"rmse_vs_follow": "× rigid follow", "strain_vs_true": "strain × true"})
     ab = load("ablations")
     if ab:
         print(f"\n**Ablations, 2D plate at 1/16** ({ROOT / 'ablations' / 'table.md'}; {cost(ab)})\n")
@@ -204,7 +217,7 @@ def main():
         if ab and len(pooled) and len(flat):
             print(f"- DFS-pooling U-Net (SguNet) vs no U-Net (MGN, same encoder/decoder, equal parameters), {method}: "
                   f"{mean_std(pooled)} vs {mean_std(flat)} ({welch(pooled, flat)})")
-    claims(t2, pre)
+    claims(t2, pre, t3)
 
 
 def update_doc(doc: Path):
