@@ -4,7 +4,8 @@
 ``experiments/one_step_error.py``): per row the validation RMSE beside the trivial predictors, the
 mesh-edge strain error beside the true strains, steps and wall time (and their sum over the finished runs); per
 2-hour candidate for the shipped model its validation curve; per diagnosed run how large
-its steps are against the true ones, from the true state and in its own rollout. Rewrites the block
+its steps are against the true ones, from the true state and in its own rollout; the shipped
+model's strain error against rollout step. Rewrites the block
 between ``<!-- plate3d:start -->`` and ``<!-- plate3d:end -->`` of docs/accuracy.md.
 
 Usage: python experiments/plate3d_report.py [--print]"""
@@ -79,6 +80,28 @@ def diagnostic_lines() -> list[str]:
     return lines
 
 
+def strain_lines() -> list[str]:
+    """Where the shipped model's shape goes wrong: its strain error against rollout step
+    (``diagnostics/strain_per_step_plate3d.json``, the output of ``sgunet evaluate plate3d --json``
+    on the card's fresh plates) beside the true strains at those steps and over the rollout."""
+    path = OUT / "diagnostics" / "strain_per_step_plate3d.json"
+    if not path.exists():
+        return []
+    d = json.loads(path.read_text())
+    error, true = d["strain_per_step"], d["true_strain_per_step"]
+    shown = [t for t in (1, 10, 50, len(error)) if t <= len(error)]
+    scale = (sum(t * t for t in true) / len(true)) ** 0.5  # the true strains' RMS over plates and steps
+    first = error[0] / scale
+    at = ", ".join(f"step {t}: {error[t - 1]:.2g} (true strains {true[t - 1]:.2g})" for t in shown)
+    return [f"- the shipped `plate3d` on the card's {d['num_trajectories']} fresh plates "
+            f"(`sgunet evaluate plate3d --data data/plate3d_fresh --json`): strain error RMS over the plates at "
+            f"rollout {at}; over the whole rollout {(sum(e * e for e in error) / len(error)) ** 0.5:.2g} against true "
+            f"strains of {scale:.2g}. After its first step from the true state the strain error is "
+            f"{first:.2g}× the true strains' RMS over the rollout"
+            + (": above the 0.5× target before any error has accumulated, so the target needs a more precise single "
+               "step, not only less drift." if first > 0.5 else ".")]
+
+
 def candidate_lines(candidates: list[dict]) -> list[str]:
     """One line per 2-hour training on all 120 plates (``results/plate3d_recipes/candidates/*.json``:
     the run's summary and command, and the scores on its model card when it was shipped): its
@@ -110,7 +133,7 @@ def block() -> list[str]:
                    "(`results/plate3d_recipes/candidates/`; validation during training on 10 plates, so the "
                    "numbers compare among these lines, not with the rows above):"] + candidate_lines(candidates)
             + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`):"]
-            + diagnostic_lines()
+            + diagnostic_lines() + strain_lines()
             + ["", f"Compute of the finished rows: {sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over "
                f"{len(runs)} runs (`wall_time_s` of the run records, scoring included); the 2-hour candidates: "
                f"{sum(c['summary']['wall_time_s'] for c in candidates) / 3600:.1f} core-hours of training over "

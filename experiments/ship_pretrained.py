@@ -8,8 +8,8 @@ Usage: python experiments/ship_pretrained.py NAME RUN_DIR --data-command CMD --t
            --fresh DIR --fresh-command CMD [--what TEXT] [--split test] [--pool N]
   --pool: the size of the training pool of base geometries (ABCD): the card also scores the fresh
           pairs made only of seen geometries apart from those with at least one unseen geometry.
-Writes a rollout picture of the first fresh trajectory and its error against rollout step, the
-trivial predictors beside, to results/shipped/NAME_rollout*.png.
+Writes a rollout picture of the first fresh trajectory, its error and its strain error against
+rollout step, the trivial predictors beside, to results/shipped/NAME_rollout*.png.
 """
 import argparse
 import json
@@ -27,10 +27,13 @@ from sgunet.simulate.checkpoint import load_checkpoint, save_checkpoint
 from sgunet.simulate.evaluate import evaluate_run
 from sgunet.data.storage import DataError, TrajectoryStore
 from sgunet.simulate.metrics import mean_std, shown
+from sgunet.simulate.rollout import PER_STEP_KEYS
 from sgunet.simulate.shipped import PRETRAINED_DIR
 from sgunet.viz.rollouts import render_rollouts
 
 LIMIT_MB = 10.0
+PICTURE_CAPTIONS = {"": "rollout of fresh trajectory 0 beside the ground truth", "_error": "its RMSE against rollout step",
+                    "_strain": "its mesh-edge strain error against rollout step, the true strains beside"}
 
 
 def machine() -> str:
@@ -130,15 +133,15 @@ def main():
             "predictors keep the rest shape, so their strain error is the RMS of the true strains: "
             f"the learned rollout's is {shown(s['strain_vs_true']['mean'])}× that, pooled over the trajectories.) Scored in "
             f"{scored_s:.0f} s on a CPU.", *(by_pool(fresh, args.fresh, args.split, args.pool) if args.pool else []), "",
-            *[f"![{'rollout of fresh trajectory 0 beside the ground truth' if i == 0 else 'its RMSE against rollout step'}]"
-              f"(../../../results/shipped/{p.name})" for i, p in enumerate(pictures[:2])], "",
+            *[f"![{PICTURE_CAPTIONS[p.stem.rsplit('_rollout', 1)[1]]}](../../../results/shipped/{p.name})"
+              for p in pictures], "",
             f"Use: `sgunet evaluate {args.name} --data DIR`, `sgunet render {args.name} --data DIR --out PICTURE`, "
             f"`sgunet finetune CONFIG --pretrained {args.name} --mapping uniform --data DIR --out RUN`.", ""]
     (PRETRAINED_DIR / f"{args.name}.md").write_text("\n".join(card))
     record = {"name": args.name, "headline": headline, "run_summary": {k: summary[k] for k in (
         "steps", "wall_time_s", "stopped_by", "train_trajectories", "valid_trajectories", "best_valid_rmse", "history",
         "device", "precision_ran")}, "fresh": {"command": args.fresh_command, "split": args.split,
-        "num_trajectories": fresh["num_trajectories"], "summary": s, "rmse_per_step": fresh["rmse_per_step"]},
+        "num_trajectories": fresh["num_trajectories"], "summary": s, **{key: fresh[key] for key in PER_STEP_KEYS}},
         "data_command": args.data_command, "train_command": args.train_command, "machine": machine(), "size_mb": size_mb}
     Path("results", "shipped", f"{args.name}.json").write_text(json.dumps(record, indent=2))
     print(headline)
