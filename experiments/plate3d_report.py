@@ -98,6 +98,9 @@ def strain_lines() -> list[str]:
             f"rollout {at}; over the whole rollout {(sum(e * e for e in error) / len(error)) ** 0.5:.2g} against true "
             f"strains of {scale:.2g}. After its first step from the true state the strain error is "
             f"{first:.2g}× the true strains' RMS over the rollout"
+            + (f", where the true plate has hardly strained yet (true strains {true[0]:.2g}: the actuator has not "
+               "reached it)"
+               if true[0] < 0.1 * error[0] else "")
             + (": above the 0.5× target before any error has accumulated, so the target needs a more precise single "
                "step, not only less drift." if first > 0.5 else ".")]
 

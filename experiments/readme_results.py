@@ -50,15 +50,16 @@ def accuracy() -> list[str]:
             "predictor on 20 test plates ([study](docs/accuracy.md))."]
 
 
-def transfer() -> list[str]:
-    runs = [json.loads(p.read_text()) for p in sorted(Path("results/table2/runs").glob("*.json"))]
+def transfer(table: str, fraction: int, data: str) -> list[str]:
+    """SguNet fine-tuned against from scratch at 1/``fraction`` of ``data``, from ``results/TABLE``."""
+    runs = [json.loads(p.read_text()) for p in sorted(Path("results", table, "runs").glob("*.json"))]
     cells = {}
     for r in runs:
         cells.setdefault((r["model"], r["method"], r["fraction"]), []).append(r["scores"]["test"]["rmse_all"]["mean"])
-    scratch = np.array(cells.get(("sgunet", "scratch", 16), []))
+    scratch = np.array(cells.get(("sgunet", "scratch", fraction), []))
     gains = []
     for method, name in (("uniform", "Uniform"), ("first-n", "First-N")):
-        ft = np.array(cells.get(("sgunet", method, 16), []))
+        ft = np.array(cells.get(("sgunet", method, fraction), []))
         if min(len(scratch), len(ft)) < 2:
             continue
         p = stats.ttest_ind(scratch, ft, equal_var=False).pvalue
@@ -67,12 +68,13 @@ def transfer() -> list[str]:
     if not gains:
         return []
     steps = " / ".join(f"{n:,}" for n in sorted({r["steps"] for r in runs}))
-    return [f"- Transfer ({steps} steps per run): SguNet at 1/16 of the 2D data, from scratch {scratch.mean():.4g} "
+    return [f"- Transfer ({steps} steps per run): SguNet at 1/{fraction} of {data}, from scratch {scratch.mean():.4g} "
             f"({len(scratch)} seeds) vs " + ", ".join(gains) + " ([experiments](docs/experiments.md))."]
 
 
 def main() -> None:
-    lines = shipped() + demo() + accuracy() + transfer()
+    lines = (shipped() + demo() + accuracy() + transfer("table2", 16, "the 2D plates")
+             + transfer("table3", 8, "the 3D plates"))
     replace_block("README.md", "results", lines)
 
 
