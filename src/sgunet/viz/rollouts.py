@@ -21,8 +21,8 @@ def render_rollouts(runs: list[str], data: str | Path, item: tuple[str, int], ou
     folders, ``.pt`` files or shipped names) and draw ``OUT.png`` (a row per model and the ground
     truth, at ``steps``: default the middle and the last), ``OUT_error.png`` (RMSE against rollout
     step, the trivial predictors beside), ``OUT_strain.png`` (the mesh-edge strain error against
-    rollout step beside the true strains, which both trivial predictors score), with ``gif`` ``OUT.gif`` and with ``vtk`` ``OUT.xdmf``
-    (the first model's rollout and its error). ``engine``: device, precision, compile. Returns the
+    rollout step beside the true strains, which both trivial predictors score), with ``gif``
+    ``OUT.gif`` and with ``vtk`` ``OUT.xdmf`` (the first model's rollout and its error). ``engine``: device, precision, compile. Returns the
     files written."""
     preds, curves, strains = {}, {}, {}
     for run in runs:
@@ -31,8 +31,8 @@ def render_rollouts(runs: list[str], data: str | Path, item: tuple[str, int], ou
         preds[Path(run).name] = record.pop("prediction")
         curves[Path(run).name] = list(enumerate(record["rmse_per_step"], start=1))
         strains[Path(run).name] = list(enumerate(record["strain_per_step"], start=1))
-        # both trivial predictors keep the rest shape: their strain error is the true strains
-        strains["true strains (both trivial)"] = list(enumerate(record["true_strain_per_step"], start=1))
+    # both trivial predictors keep the rest shape: their strain error is the true strains (any record's)
+    strains["true strains (both trivial)"] = list(enumerate(record["true_strain_per_step"], start=1))
     truth_rows = TrajectoryStore(data).load(*item)
     truth = truth_rows["world_pos"].astype(float)
     scored = truth_rows["node_type"] != OBSTACLE
