@@ -13,6 +13,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from docblock import replace_block
 from sgunet.simulate.metrics import mean_std_text
 
@@ -80,6 +82,10 @@ def diagnostic_lines() -> list[str]:
     return lines
 
 
+def rms(values: list[float]) -> float:
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
 def strain_lines() -> list[str]:
     """Where the shipped model's shape goes wrong: its strain error against rollout step
     (``diagnostics/strain_per_step_plate3d.json``, the output of ``sgunet evaluate plate3d --json``
@@ -90,12 +96,12 @@ def strain_lines() -> list[str]:
     d = json.loads(path.read_text())
     error, true = d["strain_per_step"], d["true_strain_per_step"]
     shown = [t for t in (1, 10, 50, len(error)) if t <= len(error)]
-    scale = (sum(t * t for t in true) / len(true)) ** 0.5  # the true strains' RMS over plates and steps
+    scale = rms(true)  # the true strains' RMS over plates and steps
     first = error[0] / scale
     at = ", ".join(f"step {t}: {error[t - 1]:.2g} (true strains {true[t - 1]:.2g})" for t in shown)
     return [f"- the shipped `plate3d` on the card's {d['num_trajectories']} fresh plates "
             f"(`sgunet evaluate plate3d --data data/plate3d_fresh --json`): strain error RMS over the plates at "
-            f"rollout {at}; over the whole rollout {(sum(e * e for e in error) / len(error)) ** 0.5:.2g} against true "
+            f"rollout {at}; over the whole rollout {rms(error):.2g} against true "
             f"strains of {scale:.2g}. After its first step from the true state the strain error is "
             f"{first:.2g}× the true strains' RMS over the rollout"
             + (f", where the true plate has hardly strained yet (true strains {true[0]:.2g}: the actuator has not "
