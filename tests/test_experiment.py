@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sgunet.apps.experiment import load_spec, run_experiment, run_list, summarize
+from sgunet.apps.experiment import load_spec, rollout_pictures, run_experiment, run_list, summarize
 
 
 def _spec(tmp_path, plate_data, name, grid, pretrained=None):
@@ -20,7 +20,7 @@ def _spec(tmp_path, plate_data, name, grid, pretrained=None):
     return path
 
 
-def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
+def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data, caplog):
     pre = _spec(tmp_path, plate_data, "pre", [{"models": ["sgunet"], "methods": ["scratch"], "fractions": [1],
                                                 "seeds": [0]}])
     assert run_experiment(pre, jobs=1) == ["sgunet_scratch_f1_s0"]
@@ -56,6 +56,10 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data):
         assert (tmp_path / "results" / "ft" / f"rollout_sgunet_f{f}_s1.png").stat().st_size > 1000
         assert f"rollout_sgunet_f{f}_s1.png" in table
         assert f"(curves_f{f}_wall.png)" in table and (tmp_path / "results" / "ft" / f"curves_f{f}_wall.png").exists()
+    # a finished run whose checkpoint is not on this machine is named when its picture leaves it out
+    (tmp_path / "runs" / "ft" / "sgunet_scratch_f2_s1" / "best.pt").unlink()
+    assert "rollout_sgunet_f2_s1.png" in [p.name for p in rollout_pictures(load_spec(ft))]
+    assert "rollout picture of 1/2 leaves out sgunet_scratch_f2_s1: finished, but no best.pt" in caplog.text
 
     # an ablation grid tabulates its own runs beside the included reference runs of another grid
     ab = _spec(tmp_path, plate_data, "ab", [{"models": ["sgunet"], "methods": ["uniform"], "fractions": [2],

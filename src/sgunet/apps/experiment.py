@@ -202,6 +202,12 @@ def rollout_pictures(spec: dict) -> list[Path]:
         runs = [Path(spec["runs_dir"]) / r["id"] for r in run_list(spec) if r["model"] == want["model"]
                 and r["seed"] == want["seed"] and r["fraction"] == fraction
                 and (r["tag"] in tags if tags else not r["tag"])]
+        # a finished run whose folder another machine held is named, not left out silently
+        gone = [r.name for r in runs if not (r / "best.pt").exists()
+                and (Path(spec["out"]) / "runs" / f"{r.name}.json").exists()]
+        if gone:
+            log.warning("rollout picture of 1/%s leaves out %s: finished, but no best.pt under %s "
+                        "on this machine", fraction, ", ".join(gone), spec["runs_dir"])
         runs = [str(r) for r in runs if (r / "best.pt").exists()]
         if runs:
             item = experiment_splits(spec, want["seed"])[spec.get("evaluate", ["test"])[0]][0]
