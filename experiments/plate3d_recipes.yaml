@@ -30,7 +30,12 @@ description: >
   (model.edge_lookahead: on a contact edge, how far the actuator would sink into the plate if the
   plate did not give way), and the node loss weighted 10 times higher where contact edges end
   (train.contact_weight=10: the few nodes where the load enters). The pooling of ratio 8 and the
-  contact weight, the best two rows on their first seed, together.
+  contact weight, the best two rows on their first seed, together. Then a lever for a more precise
+  single step (the shipped plate3d's strain error after one step from the true state is already
+  0.73x the true strains' RMS): on top of the lookahead, the last step's motion as input and the
+  change of the step as target (model.target=step_change, MeshGraphNets' acceleration target:
+  under the steadily moving actuator consecutive steps are nearly alike, so the target is small),
+  beside the lookahead's second seed.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -68,3 +73,8 @@ grid:
      overrides: [data.noise_std=0.0015, train.contact_weight=10]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_pool8_contact,
      overrides: [data.noise_std=0.0015, "model.ratios=[8]", train.contact_weight=10]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [2], tag: noise15e4_lookahead,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_stepchange,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true, model.history=true, data.history_noise_std=0.0012,
+                 model.target=step_change]}

@@ -424,6 +424,29 @@ def test_displacement_target_scores_the_state_and_steps_to_it(plate_data):
         LearnedSimulator(small_cfg(target="velocity"))
 
 
+def test_step_change_target_is_the_change_of_the_step(plate_data):
+    """``model.target: step_change``: the normalised target is Delta x - (x^t - x^{t-1}) (with noise
+    on x^{t-1}: less the noisy last step, so the model learns to undo that noise), and the predicted
+    Delta x is the last step plus the predicted change."""
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True, history_noise_std=0.002)
+    batch = ds[(5, 7)]
+    sim = LearnedSimulator(small_cfg(history=True, target="step_change"))
+    loss, delta = sim.loss_and_delta(batch, accumulate=True)
+    last_mesh, last_elem = batch.x_mesh[:, -2:], batch.x_elem[:, -2:]
+    change_mesh, change_elem = batch.target_mesh - last_mesh, batch.target_elem - last_elem
+    norm = sim.normalizers.target_mesh
+    np.testing.assert_allclose(norm.mean().numpy(), change_mesh[batch.mask_mesh].mean(0).numpy(), rtol=1e-4, atol=1e-7)
+    with torch.no_grad():
+        pred_mesh, pred_elem = sim._model(batch, sim._inputs(batch))
+    err = torch.cat([((pred_mesh - norm(change_mesh)) ** 2)[batch.mask_mesh],
+                     ((pred_elem - sim.normalizers.target_elem(change_elem)) ** 2)[batch.mask_elem]])
+    assert loss.item() == pytest.approx(err.sum(1).mean().item(), rel=1e-4)
+    np.testing.assert_allclose(delta.detach().numpy(), (norm.inverse(pred_mesh) + last_mesh).numpy(), atol=1e-6)
+    np.testing.assert_allclose(sim.predict_delta(batch).numpy(), delta.detach().numpy(), atol=1e-7)
+    with pytest.raises(ValueError, match="model config: config key 'model.target' step_change needs model.history"):
+        LearnedSimulator(small_cfg(target="step_change"))
+
+
 def test_history_features_are_the_last_step_motion(plate_data):
     ds = TrajectoryDataset(plate_data, "train", [2], 0.12, history=True)
     world, cells = ds.trajectory(0)["world_pos"].astype(np.float64), ds.topology(0).cells

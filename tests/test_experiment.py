@@ -56,10 +56,16 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data, caplog):
         assert (tmp_path / "results" / "ft" / f"rollout_sgunet_f{f}_s1.png").stat().st_size > 1000
         assert f"rollout_sgunet_f{f}_s1.png" in table
         assert f"(curves_f{f}_wall.png)" in table and (tmp_path / "results" / "ft" / f"curves_f{f}_wall.png").exists()
-    # a finished run whose checkpoint is not on this machine is named when its picture leaves it out
+    # a finished run whose checkpoint is not on this machine is named; the picture drawn with it stays
     (tmp_path / "runs" / "ft" / "sgunet_scratch_f2_s1" / "best.pt").unlink()
+    picture = tmp_path / "results" / "ft" / "rollout_sgunet_f2_s1.png"
+    drawn = picture.read_bytes()
+    assert "rollout_sgunet_f2_s1.png" not in [p.name for p in rollout_pictures(load_spec(ft))]
+    assert picture.read_bytes() == drawn
+    assert "1/2: sgunet_scratch_f2_s1 finished, but no best.pt" in caplog.text and "kept as it is" in caplog.text
+    picture.unlink()
     assert "rollout_sgunet_f2_s1.png" in [p.name for p in rollout_pictures(load_spec(ft))]
-    assert "rollout picture of 1/2 leaves out sgunet_scratch_f2_s1: finished, but no best.pt" in caplog.text
+    assert "the picture leaves them out" in caplog.text
 
     # an ablation grid tabulates its own runs beside the included reference runs of another grid
     ab = _spec(tmp_path, plate_data, "ab", [{"models": ["sgunet"], "methods": ["uniform"], "fractions": [2],

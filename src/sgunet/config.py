@@ -43,7 +43,7 @@ SCHEMA = {
              "smooth_noise_hops": INT, "history_noise_std": NUMBER, "clamped_edges": FLAG},
     "model": {"type": ("sgunet", "mgn"), "dim": (2, 3), "latent": INT, "hidden_layers": INT, "encoder_steps": INT,
               "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG, "history": FLAG,
-              "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement")},
+              "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement", "step_change")},
     "train": {"batch_size": INT, "steps": INT, "lr": NUMBER, "lr_final": NUMBER, "lr_warmup": INT,
               "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG, "edge_loss": NUMBER, "contact_weight": NUMBER,
               "valid_every": INT, "valid_trajectories": INT, "valid_steps": (INT, None), "log_every": INT,
@@ -94,6 +94,10 @@ def check_config(cfg: dict, source: str) -> None:
                                  f"(known in '{section}': {', '.join(sorted(spec))})")
             if not _fits(item, spec[key]):
                 raise ValueError(f"{source}: config key '{section}.{key}' must be {_describe(spec[key])}, got {item!r}")
+    model = cfg.get("model", {})
+    if model.get("target") == "step_change" and not model.get("history"):
+        raise ValueError(f"{source}: config key 'model.target' step_change needs model.history: true "
+                         "(the change is taken from the last step's motion)")
 
 
 def load_config(name_or_path: str, overrides: Sequence[str] = ()) -> RunConfig:

@@ -191,7 +191,9 @@ def rollout_pictures(spec: dict) -> list[Path]:
     split the table scores (the first of ``evaluate``: test, or validation for a study that chooses
     a recipe) of seed S's splits rolled out by every finished untagged run of model M and seed S (one row per
     method; with ``tags: [...]`` the runs of those grid tags instead, one row per tag) beside the
-    ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``."""
+    ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``. A
+    finished run whose checkpoint is not on this machine is named in a warning, and a picture that
+    exists is then kept rather than drawn again without it."""
     from ..viz.rollouts import render_rollouts
 
     want = spec.get("pictures")
@@ -202,16 +204,21 @@ def rollout_pictures(spec: dict) -> list[Path]:
         runs = [Path(spec["runs_dir"]) / r["id"] for r in run_list(spec) if r["model"] == want["model"]
                 and r["seed"] == want["seed"] and r["fraction"] == fraction
                 and (r["tag"] in tags if tags else not r["tag"])]
-        # a finished run whose folder another machine held is named, not left out silently
+        out = Path(spec["out"]) / f"rollout_{want['model']}_f{fraction}_s{want['seed']}"
+        # a finished run whose folder another machine held is named, not left out silently, and a
+        # picture drawn when it was here is not replaced by one with fewer rows
         gone = [r.name for r in runs if not (r / "best.pt").exists()
                 and (Path(spec["out"]) / "runs" / f"{r.name}.json").exists()]
         if gone:
-            log.warning("rollout picture of 1/%s leaves out %s: finished, but no best.pt under %s "
-                        "on this machine", fraction, ", ".join(gone), spec["runs_dir"])
+            kept = out.with_suffix(".png").exists()
+            log.warning("rollout picture of 1/%s: %s finished, but no best.pt under %s on this machine; %s",
+                        fraction, ", ".join(gone), spec["runs_dir"],
+                        f"{out}.png kept as it is" if kept else "the picture leaves them out")
+            if kept:
+                continue
         runs = [str(r) for r in runs if (r / "best.pt").exists()]
         if runs:
             item = experiment_splits(spec, want["seed"])[spec.get("evaluate", ["test"])[0]][0]
-            out = Path(spec["out"]) / f"rollout_{want['model']}_f{fraction}_s{want['seed']}"
             written += render_rollouts(runs, spec["data"], item, out, device="cpu")
     return written
 

@@ -38,6 +38,12 @@ def displacement_columns(dim: int) -> dict[str, slice]:
     return {"x_mesh": slice(NUM_NODE_TYPES, NUM_NODE_TYPES + dim), "x_elem": slice(2, 2 + dim)}
 
 
+def history_columns(dim: int) -> dict[str, slice]:
+    """Columns of the last step's motion x^t - x^{t-1} in the mesh- and element-node features of
+    models with ``history`` (their last d columns)."""
+    return {"x_mesh": slice(NUM_NODE_TYPES + 2 * dim, NUM_NODE_TYPES + 3 * dim), "x_elem": slice(2 + dim, 2 + 2 * dim)}
+
+
 def motion_columns(dim: int) -> slice:
     """Columns of the prescribed motion x^{t+1} - x^t (0 at normal nodes) in the mesh-node features."""
     return slice(NUM_NODE_TYPES + dim, NUM_NODE_TYPES + 2 * dim)

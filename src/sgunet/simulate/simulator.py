@@ -8,7 +8,7 @@ from torch import nn
 
 from ..config import ModelConfig, model_config
 from ..graph.batch import GraphBatch
-from ..graph.features import displacement_columns, edge_inputs
+from ..graph.features import displacement_columns, edge_inputs, history_columns
 from ..graph.records import ModelInputs
 from ..models import build_model, input_sizes
 from .device import autocast, check_precision
@@ -30,6 +30,11 @@ class LearnedSimulator(nn.Module):
     node's displacement from rest x^{t+1} - x^0 instead of the step Delta x = x^{t+1} - x^t (the
     paper's); Delta x is then that minus x^t - x^0 (beyond the paper: a frictionless quasi-static
     state is a function of the load, so an error made at one step need not carry over to the next).
+    ``target: step_change`` (with ``history``): the model predicts how the step differs from the
+    last one, Delta x - (x^t - x^{t-1}), the second difference that MeshGraphNets' cloth model
+    predicts as an acceleration (beyond the paper: under a steadily moving obstacle consecutive load
+    steps are nearly alike, so the change is a small target that an error of a fixed share of the
+    target's spread leaves small).
     ``loss_and_delta`` and ``predict_delta`` give Delta x either way. ``edge_loss`` > 0 adds that
     weight times the MSE of the targets' differences along mesh edges (beyond the paper: errors
     that differ between neighbours are what crumples a thin plate, and they are a small part of
@@ -89,10 +94,14 @@ class LearnedSimulator(nn.Module):
         return pred_mesh.float(), pred_elem.float()
 
     def _offsets(self, batch: GraphBatch) -> tuple[torch.Tensor, torch.Tensor] | tuple[float, float]:
-        """What the model's targets add to Delta x of mesh and element nodes: x^t - x^0 [N, d],
-        [C, d] for ``target: displacement`` (read from the raw features), 0 for ``delta``."""
+        """What the model's targets add to Delta x of mesh and element nodes [N, d], [C, d] (read
+        from the raw features): x^t - x^0 for ``target: displacement``, -(x^t - x^{t-1}) for
+        ``step_change``, 0 for ``delta``."""
         if self.target == "delta":
             return 0.0, 0.0
+        if self.target == "step_change":
+            last = history_columns(self.dim)
+            return -batch.x_mesh[:, last["x_mesh"]], -batch.x_elem[:, last["x_elem"]]
         return batch.x_mesh[:, self.displacement["x_mesh"]], batch.x_elem[:, self.displacement["x_elem"]]
 
     def forward(self, batch: GraphBatch, accumulate: bool = False) -> torch.Tensor:
