@@ -35,7 +35,10 @@ description: >
   0.73x the true strains' RMS): on top of the lookahead, the last step's motion as input and the
   change of the step as target (model.target=step_change, MeshGraphNets' acceleration target:
   under the steadily moving actuator consecutive steps are nearly alike, so the target is small),
-  beside the lookahead's second seed.
+  beside the lookahead's second seed; and, on top of the lookahead, a target that undoes only 30% of
+  the input noise (data.noise_correction=0.3; MeshGraphNets' cloth: 10%): with the whole noise in the
+  target, the noise makes up most of the target's variance and the model learns the true step less
+  precisely.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -78,3 +81,5 @@ grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_stepchange,
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, model.history=true, data.history_noise_std=0.0012,
                  model.target=step_change]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_correct03,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true, data.noise_correction=0.3]}

@@ -9,7 +9,7 @@ from sgunet.fem import scenarios
 from sgunet.data.storage import DataError, TrajectoryStore, check_continuity, largest_step_jump
 from sgunet.graph.builder import GraphBuilder
 from sgunet.graph.features import KINEMATIC_TYPES
-from sgunet.config import TrainConfig
+from sgunet.config import TrainConfig, load_config
 from sgunet.graph.hetero import StaticGraph
 from sgunet.train.optim import lr_factor
 from sgunet.train.samples import pushforward_batch, unrolled_loss
@@ -195,7 +195,6 @@ def test_pushforward_inputs_are_the_models_own_step(plate_data):
 @pytest.mark.slow
 def test_overfits_two_trajectories(tmp_path):
     """Trained on two trajectories, the model rolls one of them out far below the rest predictor."""
-    from sgunet.config import load_config
     from sgunet.simulate.evaluate import evaluate_run
     from sgunet.train.loop import train
 
@@ -287,6 +286,23 @@ def test_uniform_noise_draw_spreads_each_samples_noise_level(plate_data):
     assert levels["uniform"].min() < 0.002 and levels["uniform"].max() > 0.007
     with pytest.raises(ValueError, match="noise_draw"):
         TrajectoryDataset(plate_data, "train", [], 0.12, noise_draw="gaussian")
+
+
+def test_noise_correction_leaves_its_share_of_the_noise_in_the_target(plate_data):
+    """The target undoes ``noise_correction`` of the input noise: its target differs from the clean
+    sample's by -share x the noise (all of it at the default 1); a share outside [0, 1] is refused."""
+    clean = TrajectoryDataset(plate_data, "train", [], 0.12)
+    k, t = clean.locate(7)
+    for share in (1.0, 0.25):
+        ds = TrajectoryDataset(plate_data, "train", [], 0.12, noise_std=0.01, noise_correction=share)
+        noise = ds.noisy_state(k, t, 3) - clean.trajectory(k)["world_pos"][t]
+        assert np.abs(noise).max() > 0.005
+        change = (ds[(7, 3)].target_mesh - clean[(7, 0)].target_mesh).numpy()
+        np.testing.assert_allclose(change, -share * noise, atol=1e-6)
+    with pytest.raises(ValueError, match="noise_correction"):
+        TrajectoryDataset(plate_data, "train", [], 0.12, noise_correction=1.5)
+    with pytest.raises(ValueError, match="data.noise_correction"):
+        load_config("sgunet_deformable_plate", ["data.noise_correction=2"])
 
 
 def test_time_noise_takes_normal_nodes_from_a_nearby_step(plate_data):

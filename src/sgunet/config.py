@@ -40,7 +40,8 @@ SCHEMA = {
     "paper": {"table1_parameters": INT, "table1_receptive_field": INT},
     "data": {"scenario": TEXT, "contact_radius": NUMBER, "contact_radius_h": (NUMBER, None), "noise_std": NUMBER,
              "noise_draw": ("fixed", "uniform"), "time_noise": INT, "allow_discontinuous": FLAG, "cache_mb": NUMBER, "smooth_noise_std": NUMBER,
-             "smooth_noise_hops": INT, "history_noise_std": NUMBER, "clamped_edges": FLAG},
+             "smooth_noise_hops": INT, "history_noise_std": NUMBER, "clamped_edges": FLAG,
+             "noise_correction": NUMBER},
     "model": {"type": ("sgunet", "mgn"), "dim": (2, 3), "latent": INT, "hidden_layers": INT, "encoder_steps": INT,
               "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG, "history": FLAG,
               "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement", "step_change")},
@@ -98,6 +99,9 @@ def check_config(cfg: dict, source: str) -> None:
     if model.get("target") == "step_change" and not model.get("history"):
         raise ValueError(f"{source}: config key 'model.target' step_change needs model.history: true "
                          "(the change is taken from the last step's motion)")
+    correction = cfg.get("data", {}).get("noise_correction", 1.0)
+    if not 0.0 <= correction <= 1.0:
+        raise ValueError(f"{source}: config key 'data.noise_correction' must lie in [0, 1], got {correction!r}")
 
 
 def load_config(name_or_path: str, overrides: Sequence[str] = ()) -> RunConfig:
@@ -155,6 +159,7 @@ class DataConfig:
     smooth_noise_std: float = 0.0
     smooth_noise_hops: int = 16
     history_noise_std: float = 0.0
+    noise_correction: float = 1.0
     clamped_edges: bool = True  # False: no edges among clamped nodes (graph.hetero.build_topology)
 
 

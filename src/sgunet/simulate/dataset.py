@@ -61,13 +61,19 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         history_noise_std: std of Gaussian noise on the normal nodes of that x^{t-1} only: noise on the
             last step's motion that leaves the target unchanged (a rollout's own last step is wrong too).
         clamped_edges: keep the edges among clamped nodes (see ``graph.hetero.build_topology``).
+        noise_correction: the share of the training input's perturbation (noise, time shift) that the
+            target undoes: the target is x^{t+1} + (1 - share) (input - x^t) - input. 1 (default):
+            all of it; below 1 (MeshGraphNets' cloth: 0.1) most of the noise stays in the target
+            state, so the target is mostly the true step, which the model then learns more precisely,
+            at the price of a weaker pull back towards the true states.
     """
 
     def __init__(self, root, split: str, ratios, contact_radius: float, noise_std: float = 0.0,
                  fraction: int = 1, seed: int = 0, items=None, allow_discontinuous: bool = False,
                  contact_radius_h: float | None = None, time_noise: int = 0, cache_mb: float = 4096.0,
                  smooth_noise_std: float = 0.0, smooth_noise_hops: int = 16, history: bool = False,
-                 history_noise_std: float = 0.0, noise_draw: str = "fixed", clamped_edges: bool = True):
+                 history_noise_std: float = 0.0, noise_draw: str = "fixed", clamped_edges: bool = True,
+                 noise_correction: float = 1.0):
         self.store = TrajectoryStore(root)
         if items is None:
             items = [(split, p) for p in range(len(self.store.split_entries(split)))]
@@ -83,6 +89,9 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.time_noise, self.history, self.history_noise_std = int(time_noise), bool(history), float(history_noise_std)
         self.smooth_noise_std, self.smooth_noise_hops = float(smooth_noise_std), int(smooth_noise_hops)
         self.clamped_edges = bool(clamped_edges)
+        if not 0.0 <= noise_correction <= 1.0:
+            raise ValueError(f"noise_correction must lie in [0, 1], got {noise_correction}")
+        self.noise_correction = float(noise_correction)
         self._radius, self._topo, self._smoother = {}, {}, {}
         self._traj: OrderedDict[int, dict] = OrderedDict()
         self.cache_bytes, self._cached_bytes = int(cache_mb * 2 ** 20), 0
@@ -187,16 +196,19 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         return field * (rng.uniform(0.0, self.smooth_noise_std) / rms) if rms > 0 else field
 
     def batch_at(self, located: list[tuple[int, int]], states: list[np.ndarray],
-                 previous: list[np.ndarray | None] | None = None) -> GraphBatch:
+                 previous: list[np.ndarray | None] | None = None,
+                 target_offsets: list[np.ndarray] | None = None) -> GraphBatch:
         """One batch of trajectories k at steps t (``located``: ``[(k, t), ...]``) from the states
-        ``x_t`` [N_k, d], target x^{t+1} - x_t; with ``history``, ``previous`` x^{t-1} [N_k, d]
-        (default, or an entry None: the stored one)."""
+        ``x_t`` [N_k, d], target x^{t+1} - x_t (plus ``target_offsets`` [N_k, d] where given); with
+        ``history``, ``previous`` x^{t-1} [N_k, d] (default, or an entry None: the stored one)."""
         ks = [k for k, _ in located]
         previous = None if not self.history else [
             self.previous_state(k, t) if previous is None or previous[n] is None else previous[n]
             for n, (k, t) in enumerate(located)]
-        return build_batch([self.static_graph(k) for k in ks], states,
-                           [self.trajectory(k)["world_pos"][t + 1].astype(np.float64) for k, t in located], previous)
+        targets = [self.trajectory(k)["world_pos"][t + 1].astype(np.float64) for k, t in located]
+        if target_offsets is not None:
+            targets = [target + offset for target, offset in zip(targets, target_offsets)]
+        return build_batch([self.static_graph(k) for k in ks], states, targets, previous)
 
     def previous_state(self, k: int, t: int, noise_seed: int | None = None) -> np.ndarray | None:
         """The stored x^{t-1} of trajectory k (x^0 at t = 0) for the history inputs (None without
@@ -219,8 +231,13 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         """The batch of ``items``: one ``(index, noise_seed)``, a plain index (noise seed 0) or a list of them."""
         items = [(i, 0) if np.ndim(i) == 0 else tuple(i) for i in (items if isinstance(items, list) else [items])]
         located = [self.locate(index) for index, _ in items]
-        return self.batch_at(located, [self.noisy_state(k, t, seed) for (k, t), (_, seed) in zip(located, items)],
-                             [self.previous_state(k, t, seed) for (k, t), (_, seed) in zip(located, items)])
+        states = [self.noisy_state(k, t, seed) for (k, t), (_, seed) in zip(located, items)]
+        kept = None
+        if self.noise_correction < 1.0:  # the uncorrected share of the perturbation stays in the target
+            kept = [(1.0 - self.noise_correction) * (state - self.trajectory(k)["world_pos"][t])
+                    for (k, t), state in zip(located, states)]
+        return self.batch_at(located, states, [self.previous_state(k, t, seed) for (k, t), (_, seed) in
+                                               zip(located, items)], kept)
 
 
 def dataset_for(cfg: RunConfig, data_dir: str | Path, split: str, **kwargs) -> TrajectoryDataset:

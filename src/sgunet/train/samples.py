@@ -26,6 +26,7 @@ def training_set(cfg: RunConfig, data_dir: str | Path, fraction: int = 1, seed: 
     return dataset_for(cfg, data_dir, "train", noise_std=dc.noise_std, noise_draw=dc.noise_draw,
                        time_noise=dc.time_noise, smooth_noise_std=dc.smooth_noise_std,
                        smooth_noise_hops=dc.smooth_noise_hops, history_noise_std=dc.history_noise_std,
+                       noise_correction=dc.noise_correction,
                        fraction=fraction, seed=seed, items=items)
 
 
