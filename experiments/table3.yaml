@@ -3,7 +3,7 @@ description: >
   Table 3 of the paper on our generated 3D deforming plate, scaled down, with the 3D recipe chosen
   on validation by experiments/plate3d_recipes.yaml (input noise of about one load step, 0.0015;
   each edge's vector after the actuator's prescribed step as edge inputs, model.edge_lookahead:
-  the lowest validation RMSE of the study at its end and at equal steps; warm-up + cosine LR from
+  the lowest validation RMSE of the study at its end and at equal steps on its first seed; warm-up + cosine LR from
   1e-3 to 1e-5; no x^t - x^0 node features): {MGN, SguNet} (Table 1 rows)
   x {scratch, FT Uniform} x {all, 1/4, 1/8} of the 120 training plates x 3 seeds, fine-tuned from
   the shipped ABCD-mini checkpoints (abcd-mini, abcd-mini-mgn: experiments/pretrain.yaml). The same data as the recipe study
