@@ -86,6 +86,11 @@ def check_runs(spec_path: str | Path, spec: dict, runs: list[dict]) -> None:
             raise ValueError(f"{spec_path}: run {run['id']}: {e}") from None
 
 
+def run_record(spec: dict, run_id: str) -> Path:
+    """Where a finished run's record (JSON) lies: ``<out>/runs/<id>.json``."""
+    return Path(spec["out"]) / "runs" / f"{run_id}.json"
+
+
 def _write_json(path: Path, obj) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, json.dumps(obj, indent=2))
@@ -134,7 +139,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
 
 def _job(args):
     spec, run, device, precision = args
-    path = Path(spec["out"]) / "runs" / f"{run['id']}.json"
+    path = run_record(spec, run["id"])
     if path.exists():  # finished meanwhile by another process working on the same grid
         return run["id"]
     result = execute(spec, run, device, precision)
@@ -159,7 +164,7 @@ def run_experiment(spec_path: str | Path, jobs: int = 2, only: str | None = None
                    precision: str | None = None) -> list[str]:
     """Generate missing data, then run every unfinished run of the spec, ``jobs`` at a time."""
     spec = load_spec(spec_path, check=True)
-    pending = [r for r in run_list(spec) if not (Path(spec["out"]) / "runs" / f"{r['id']}.json").exists()
+    pending = [r for r in run_list(spec) if not run_record(spec, r["id"]).exists()
                and (only is None or only in r["id"])]
     for model in sorted({r["model"] for r in pending if r["method"] != "scratch"}):
         if model not in spec.get("pretrained", {}):
@@ -208,7 +213,7 @@ def rollout_pictures(spec: dict) -> list[Path]:
         # a finished run whose folder another machine held is named, not left out silently, and a
         # picture drawn when it was here is not replaced by one with fewer rows
         gone = [r.name for r in runs if not (r / "best.pt").exists()
-                and (Path(spec["out"]) / "runs" / f"{r.name}.json").exists()]
+                and run_record(spec, r.name).exists()]
         if gone:
             kept = out.with_suffix(".png").exists()
             log.warning("rollout picture of 1/%s: %s finished, but no best.pt under %s on this machine; %s",

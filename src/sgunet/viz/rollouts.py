@@ -22,8 +22,8 @@ def render_rollouts(runs: list[str], data: str | Path, item: tuple[str, int], ou
     truth, at ``steps``: default the middle and the last), ``OUT_error.png`` (RMSE against rollout
     step, the trivial predictors beside), ``OUT_strain.png`` (the mesh-edge strain error against
     rollout step beside the true strains, which both trivial predictors score), with ``gif``
-    ``OUT.gif`` and with ``vtk`` ``OUT.xdmf`` (the first model's rollout and its error). ``engine``: device, precision, compile. Returns the
-    files written."""
+    ``OUT.gif`` and with ``vtk`` ``OUT.xdmf`` (the first model's rollout and its error).
+    ``engine``: device, precision, compile. Returns the files written."""
     preds, curves, strains = {}, {}, {}
     for run in runs:
         res = evaluate_run(run, data, item[0], items=[item], keep_predictions=True, **engine)
