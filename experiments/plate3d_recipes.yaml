@@ -39,8 +39,8 @@ description: >
   the input noise (data.noise_correction=0.3; MeshGraphNets' cloth: 10%): with the whole noise in the
   target, the noise makes up most of the target's variance and the model learns the true step less
   precisely. That target gave the lowest position error and twice the strain error, so a share
-  between the two (data.noise_correction=0.6) on top of the lookahead; and the contact weight's
-  second seed.
+  between the two (data.noise_correction=0.6) on top of the lookahead, which on its first seed
+  lowered both and got a second seed; and the contact weight's second seed.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -85,7 +85,7 @@ grid:
                  model.target=step_change]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_correct03,
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, data.noise_correction=0.3]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_correct06,
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise15e4_lookahead_correct06,
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, data.noise_correction=0.6]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [2], tag: noise15e4_contact,
      overrides: [data.noise_std=0.0015, train.contact_weight=10]}
