@@ -9,8 +9,7 @@ import argparse
 import json
 from pathlib import Path
 
-OUT = Path("results/plate3d_recipes/candidates")
-SHIPPED = Path("results/shipped/plate3d.json")
+from plate3d_report import OUT, SHIPPED
 
 
 def main():
@@ -28,8 +27,9 @@ def main():
     shipped = json.loads(SHIPPED.read_text()) if SHIPPED.exists() else {}
     if shipped.get("train_command") == args.train_command:
         record["fresh"] = {k: shipped["fresh"][k] for k in ("command", "split", "num_trajectories", "summary")}
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / f"{args.name}.json").write_text(json.dumps(record, indent=2))
+    candidates = OUT / "candidates"
+    candidates.mkdir(parents=True, exist_ok=True)
+    (candidates / f"{args.name}.json").write_text(json.dumps(record, indent=2))
 
 
 if __name__ == "__main__":
