@@ -121,7 +121,9 @@ def candidate_lines(candidates: list[dict]) -> list[str]:
     for c in candidates:
         s, fresh = c["summary"], c.get("fresh")
         curve = ", ".join(f"{h['step']}: {h['valid_rmse']:.4g}" for h in s["history"])
-        lines.append(f"- `{c['tag']}` ({'the shipped `plate3d`' if c['train_command'] == shipped else 'not shipped'}): "
+        transfer = s.get("transfer")
+        start = f" fine-tuned from `{transfer['pretrained']}` ({transfer['mapping']} mapping)" if transfer else ""
+        lines.append(f"- `{c['tag']}`{start} ({'the shipped `plate3d`' if c['train_command'] == shipped else 'not shipped'}): "
                      f"{s['steps']} steps in {s['wall_time_s'] / 60:.0f} min of one core, best validation RMSE "
                      f"{s['best_valid_rmse']:.4g}; at each validation (step: RMSE) {curve}"
                      + (f"; on its {fresh['num_trajectories']} fresh plates (the card's): "

@@ -46,6 +46,14 @@ def scores_line(summary: dict, key: str) -> str:
     return f"{shown(summary[key]['mean'], '.4g')} ± {shown(summary[key]['std'], '.2g')}"
 
 
+def transfer_line(transfer: dict) -> str:
+    """Card line of a fine-tuned model: where its weights started (the run summary's transfer report)."""
+    inits = [t["init"] for t in transfer["tensors"].values()]
+    kept = sum(init != "random" for init in inits)
+    return (f"- initialised from: `{transfer['pretrained']}` by the {transfer['mapping']} mapping, L2-SP "
+            f"{transfer['l2sp']:g}: {kept} of {len(inits)} tensors transferred, the rest initialised at random")
+
+
 def by_pool(fresh: dict, data: Path, split: str, pool: int) -> list[str]:
     """Card lines: the fresh pairs whose two geometries both come from the first ``pool`` of the
     pool (seen in training) against those with at least one geometry beyond it."""
@@ -107,7 +115,9 @@ def main():
     params = parameter_count(build_model(cfg.model))
     core_hours = summary["wall_time_s"] / 3600
     lead = args.what.rstrip(": ")  # "WHAT: MODEL (CONFIG), ..." whether or not WHAT ends with its colon
-    headline = (f"{lead + ': ' if lead else ''}{cfg.model.type} ({cfg.name}), {params:,} parameters, trained {summary['steps']:,} steps "
+    transfer = summary.get("transfer")
+    trained = f"fine-tuned from `{transfer['pretrained']}` for" if transfer else "trained"
+    headline = (f"{lead + ': ' if lead else ''}{cfg.model.type} ({cfg.name}), {params:,} parameters, {trained} {summary['steps']:,} steps "
                 f"({core_hours:.1f} core-hours) on {summary['train_trajectories']} trajectories: on "
                 f"{fresh['num_trajectories']} freshly generated ones {shown(s['rmse_vs_rest']['mean'])}× the rest "
                 f"predictor, {shown(s['rmse_vs_follow']['mean'])}× rigid follow.").strip()
@@ -116,6 +126,7 @@ def main():
             f"- model: `{cfg.name}`, {params:,} parameters, config `{json.dumps(state['config']['model'])}`",
             f"- training data: `{args.data_command}` ({summary['train_trajectories']} training, "
             f"{summary['valid_trajectories']} validation trajectories)",
+            *([transfer_line(transfer)] if transfer else []),
             f"- training: `{args.train_command}`: {summary['steps']:,} steps at batch {cfg.train.batch_size}, seed "
             f"{summary['seed']}, lr {cfg.train.lr} -> {cfg.train.final_lr} ({cfg.train.lr_schedule}), stopped by "
             f"{summary['stopped_by']}, {summary['wall_time_s'] / 60:.0f} min of wall time on {summary['device']} in "
