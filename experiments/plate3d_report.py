@@ -119,7 +119,7 @@ def candidate_lines(candidates: list[dict]) -> list[str]:
     shipped = json.loads(SHIPPED.read_text())["train_command"] if SHIPPED.exists() else None
     lines = []
     for c in candidates:
-        s, fresh = c["summary"], c.get("fresh")
+        s, fresh, valid = c["summary"], c.get("fresh"), c.get("valid")
         curve = ", ".join(f"{h['step']}: {h['valid_rmse']:.4g}" for h in s["history"])
         transfer = s.get("transfer")
         start = f" fine-tuned from `{transfer['pretrained']}` ({transfer['mapping']} mapping)" if transfer else ""
@@ -129,7 +129,12 @@ def candidate_lines(candidates: list[dict]) -> list[str]:
                      + (f"; on its {fresh['num_trajectories']} fresh plates (the card's): "
                         f"{fresh['summary']['rmse_vs_follow']['mean']:.3g}× rigid follow, "
                         f"{fresh['summary']['rmse_vs_rest']['mean']:.3g}× rest, strain error "
-                        f"{fresh['summary']['strain_vs_true']['mean']:.3g}× the true strains" if fresh else ""))
+                        f"{fresh['summary']['strain_vs_true']['mean']:.3g}× the true strains" if fresh else "")
+                     + (f"; on all {valid['num_trajectories']} validation plates (`sgunet evaluate --split valid`): "
+                        f"rollout RMSE {valid['summary']['rmse_all']['mean']:.4g}, "
+                        f"{valid['summary']['rmse_vs_follow']['mean']:.3g}× rigid follow, "
+                        f"{valid['summary']['rmse_vs_rest']['mean']:.3g}× rest, strain error "
+                        f"{valid['summary']['strain_vs_true']['mean']:.3g}× the true strains" if valid else ""))
     return lines
 
 
