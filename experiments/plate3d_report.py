@@ -111,6 +111,12 @@ def strain_lines() -> list[str]:
                "step, not only less drift." if first > 0.5 else ".")]
 
 
+def ratios(summary: dict) -> str:
+    """An evaluation summary's rollout RMSE over both trivial predictors' and strain error over the true strains."""
+    return (f"{summary['rmse_vs_follow']['mean']:.3g}× rigid follow, {summary['rmse_vs_rest']['mean']:.3g}× rest, "
+            f"strain error {summary['strain_vs_true']['mean']:.3g}× the true strains")
+
+
 def candidate_lines(candidates: list[dict]) -> list[str]:
     """One line per 2-hour training on all 120 plates (``results/plate3d_recipes/candidates/*.json``:
     the run's summary and command, and the scores on its model card when it was shipped): its
@@ -126,15 +132,10 @@ def candidate_lines(candidates: list[dict]) -> list[str]:
         lines.append(f"- `{c['tag']}`{start} ({'the shipped `plate3d`' if c['train_command'] == shipped else 'not shipped'}): "
                      f"{s['steps']} steps in {s['wall_time_s'] / 60:.0f} min of one core, best validation RMSE "
                      f"{s['best_valid_rmse']:.4g}; at each validation (step: RMSE) {curve}"
-                     + (f"; on its {fresh['num_trajectories']} fresh plates (the card's): "
-                        f"{fresh['summary']['rmse_vs_follow']['mean']:.3g}× rigid follow, "
-                        f"{fresh['summary']['rmse_vs_rest']['mean']:.3g}× rest, strain error "
-                        f"{fresh['summary']['strain_vs_true']['mean']:.3g}× the true strains" if fresh else "")
-                     + (f"; on all {valid['num_trajectories']} validation plates (`sgunet evaluate --split valid`): "
-                        f"rollout RMSE {valid['summary']['rmse_all']['mean']:.4g}, "
-                        f"{valid['summary']['rmse_vs_follow']['mean']:.3g}× rigid follow, "
-                        f"{valid['summary']['rmse_vs_rest']['mean']:.3g}× rest, strain error "
-                        f"{valid['summary']['strain_vs_true']['mean']:.3g}× the true strains" if valid else ""))
+                     + (f"; on its {fresh['num_trajectories']} fresh plates (the card's): {ratios(fresh['summary'])}"
+                        if fresh else "")
+                     + (f"; on all {valid['num_trajectories']} validation plates (`{valid['command']}`): rollout RMSE "
+                        f"{valid['summary']['rmse_all']['mean']:.4g}, {ratios(valid['summary'])}" if valid else ""))
     return lines
 
 

@@ -5,9 +5,10 @@ training command). Writes ``results/plate3d_recipes/candidates/NAME.json``, whic
 ``experiments/plate3d_report.py`` turns into the candidate lines of docs/accuracy.md.
 
 Usage: python experiments/record_candidate.py NAME RUN_FOLDER --tag RECIPE_ROW --train-command "..."
-       python experiments/record_candidate.py NAME --valid-scores SCORES.json   (adds to a recorded one)
+       python experiments/record_candidate.py NAME --valid-scores SCORES.json --valid-command "..."
+           (adds to a recorded one)
   --valid-scores: ``sgunet evaluate MODEL --data DATA --split valid --json`` of the candidate's best
-                  checkpoint on all validation plates (its summary is kept). """
+                  checkpoint on all validation plates (its summary is kept, with --valid-command). """
 import argparse
 import json
 from pathlib import Path
@@ -22,6 +23,7 @@ def main():
     p.add_argument("--tag", help="the row of experiments/plate3d_recipes.yaml whose recipe it trained")
     p.add_argument("--train-command")
     p.add_argument("--valid-scores", type=Path, help="sgunet evaluate --split valid --json of its best checkpoint")
+    p.add_argument("--valid-command", help="the command that wrote --valid-scores")
     args = p.parse_args()
     path = OUT / "candidates" / f"{args.name}.json"
     if args.run is None:
@@ -40,10 +42,12 @@ def main():
         if shipped.get("train_command") == args.train_command:
             record["fresh"] = {k: shipped["fresh"][k] for k in ("command", "split", "num_trajectories", "summary")}
     if args.valid_scores is not None:
+        if not args.valid_command:
+            raise SystemExit("--valid-command is needed with --valid-scores")
         scores = json.loads(args.valid_scores.read_text())
-        if scores.get("split") not in (None, "valid"):
-            raise SystemExit(f"{args.valid_scores}: split '{scores['split']}', not the validation split")
-        record["valid"] = {k: scores[k] for k in ("num_trajectories", "summary")}
+        if scores.get("split") != "valid":
+            raise SystemExit(f"{args.valid_scores}: split '{scores.get('split')}', not the validation split")
+        record["valid"] = {"command": args.valid_command, **{k: scores[k] for k in ("num_trajectories", "summary")}}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=2))
 
