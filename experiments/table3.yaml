@@ -27,7 +27,9 @@ evaluate: [test]
 evaluate_batch: 4  # trajectories rolled out together when scoring (the same numbers, faster)
 models: {sgunet: sgunet_deforming_plate, mgn: mgn_deforming_plate}
 pretrained: {sgunet: abcd-mini, mgn: abcd-mini-mgn}  # shipped from experiments/pretrain.yaml
-pictures: {model: sgunet, seed: 2}  # per fraction: scratch and Uniform beside the ground truth
+pictures:  # per fraction: scratch and Uniform beside the ground truth, from a seed whose checkpoints were kept
+  - {model: sgunet, seed: 2, fractions: [8]}
+  - {model: sgunet, seed: 3, fractions: [1]}  # the Uniform run only: the scratch checkpoint was not kept
 grid:
   # seed by seed, so that each finished block compares scratch and fine-tuned on the same seeds
   - {models: [sgunet, mgn], methods: [scratch, uniform], fractions: [8, 4, 1], seeds: [1]}

@@ -142,6 +142,15 @@ def test_a_misspelt_experiment_spec_key_is_one_line(tmp_path, capsys):
     code, _, err = run(["experiment", str(path)], capsys)
     assert code == 2 and "unknown experiment spec key 'grid[0].seed'" in err
     del spec["grid"][0]["seed"]
+    spec["pictures"] = [{"model": "sgunet", "seed": 0}, {"model": "sgunet", "fraction": [1]}]
+    path.write_text(yaml.safe_dump(spec))
+    code, _, err = run(["experiment", str(path)], capsys)
+    assert code == 2 and "unknown experiment spec key 'pictures.fraction'" in err
+    spec["pictures"][1] = {"model": "sgunet", "fractions": [1]}
+    path.write_text(yaml.safe_dump(spec))
+    code, _, err = run(["experiment", str(path)], capsys)
+    assert code == 2 and f"{path}: pictures: an entry lacks 'seed'" in err
+    del spec["pictures"]
     spec["grid"][0].update(seeds=[0], overrides=["train.contact_wieght=10"])
     path.write_text(yaml.safe_dump(spec))
     code, _, err = run(["experiment", str(path)], capsys)  # before generating data or training anything

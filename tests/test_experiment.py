@@ -66,6 +66,11 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data, caplog):
     picture.unlink()
     assert "rollout_sgunet_f2_s1.png" in [p.name for p in rollout_pictures(load_spec(ft))]
     assert "the picture leaves them out" in caplog.text
+    # a list of entries, each drawing only its fractions (another seed where one seed's runs are gone)
+    spec = load_spec(ft)
+    spec["pictures"] = [{"model": "sgunet", "seed": 1, "fractions": [1]}, {"model": "sgunet", "seed": 2, "fractions": [2]}]
+    assert {p.name for p in rollout_pictures(spec)} == {f"rollout_sgunet_f1_s1{s}.png" for s in ("", "_error", "_strain")}
+    assert not (tmp_path / "results" / "ft" / "rollout_sgunet_f2_s2.png").exists()  # seed 2 has no runs
 
     # an ablation grid tabulates its own runs beside the included reference runs of another grid
     ab = _spec(tmp_path, plate_data, "ab", [{"models": ["sgunet"], "methods": ["uniform"], "fractions": [2],

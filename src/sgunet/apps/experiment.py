@@ -33,6 +33,7 @@ SPEC_KEYS = {"name", "description", "command", "data", "generate", "out", "runs_
              "evaluate", "evaluate_limit", "evaluate_batch", "metric", "models", "pretrained", "pictures", "grid",
              "include", "l2sp"}
 GRID_KEYS = {"models", "methods", "fractions", "seeds", "overrides", "tag", "l2sp"}
+PICTURE_KEYS = {"model", "seed", "tags", "fractions"}
 
 
 def load_spec(path: str | Path, check: bool = False) -> dict:
@@ -43,11 +44,17 @@ def load_spec(path: str | Path, check: bool = False) -> dict:
     for key in ("name", "data", "out", "runs_dir", "models", "steps", "grid"):
         if key not in spec:
             raise ValueError(f"{path}: experiment spec lacks '{key}'")
-    unknown = sorted(set(spec) - SPEC_KEYS) + [f"grid[{i}].{k}" for i, g in enumerate(spec["grid"])
-                                               for k in sorted(set(g) - GRID_KEYS)]
+    pictures = spec.get("pictures") or []
+    pictures = pictures if isinstance(pictures, list) else [pictures]
+    unknown = (sorted(set(spec) - SPEC_KEYS) + [f"grid[{i}].{k}" for i, g in enumerate(spec["grid"])
+                                                for k in sorted(set(g) - GRID_KEYS)]
+               + [f"pictures.{k}" for p in pictures for k in sorted(set(p) - PICTURE_KEYS)])
     if unknown:
         raise ValueError(f"{path}: unknown experiment spec key '{unknown[0]}' (known: {', '.join(sorted(SPEC_KEYS))}; "
-                         f"in a grid row: {', '.join(sorted(GRID_KEYS))})")
+                         f"in a grid row: {', '.join(sorted(GRID_KEYS))}; in pictures: {', '.join(sorted(PICTURE_KEYS))})")
+    for key in ("model", "seed"):
+        if any(key not in p for p in pictures):
+            raise ValueError(f"{path}: pictures: an entry lacks '{key}'")
     if check:
         check_runs(path, spec, run_list(spec))
     return spec
@@ -196,16 +203,27 @@ def rollout_pictures(spec: dict) -> list[Path]:
     split the table scores (the first of ``evaluate``: test, or validation for a study that chooses
     a recipe) of seed S's splits rolled out by every finished untagged run of model M and seed S (one row per
     method; with ``tags: [...]`` the runs of those grid tags instead, one row per tag) beside the
-    ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``. A
-    finished run whose checkpoint is not on this machine is named in a warning, and a picture that
-    exists is then kept rather than drawn again without it."""
-    from ..viz.rollouts import render_rollouts
-
+    ground truth, with the error against rollout step: ``<out>/rollout_<M>_f<K>_s<S>.png``.
+    ``pictures`` may also be a list of such entries, each with ``fractions: [...]`` to draw only
+    those (e.g. another seed for a fraction whose runs of seed S are gone). A finished run whose
+    checkpoint is not on this machine is named in a warning, and a picture that exists is then kept
+    rather than drawn again without it."""
     want = spec.get("pictures")
     if not want:
         return []
+    written = []
+    for entry in want if isinstance(want, list) else [want]:
+        written += _rollout_pictures(spec, entry)
+    return written
+
+
+def _rollout_pictures(spec: dict, want: dict) -> list[Path]:
+    """The pictures of one ``pictures`` entry (see :func:`rollout_pictures`)."""
+    from ..viz.rollouts import render_rollouts
+
     written, tags = [], want.get("tags")
-    for fraction in sorted({r["fraction"] for r in run_list(spec)}):
+    fractions = sorted({r["fraction"] for r in run_list(spec)})
+    for fraction in [f for f in fractions if f in want.get("fractions", fractions)]:
         runs = [Path(spec["runs_dir"]) / r["id"] for r in run_list(spec) if r["model"] == want["model"]
                 and r["seed"] == want["seed"] and r["fraction"] == fraction
                 and (r["tag"] in tags if tags else not r["tag"])]
