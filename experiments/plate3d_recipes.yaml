@@ -45,7 +45,7 @@ description: >
   are 0: a model that only ever saw noisy inputs undoes noise that a clean input lacks), each
   sample's input-noise std drawn from [0, 0.003] (data.noise_draw=uniform, the same mean std as the
   noise of one step, clean inputs included) on top of the lookahead; it had the lowest validation
-  RMSE of any row at steps 500 and 1,000 of its first seed, so it got a second seed.
+  RMSE of any row at step 1,000 of its first seed, so it got a second seed.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
