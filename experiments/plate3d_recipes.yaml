@@ -44,8 +44,8 @@ description: >
   plate3d's strain error after its first step on a plate still at rest (0.0051 where the true strains
   are 0: a model that only ever saw noisy inputs undoes noise that a clean input lacks), each
   sample's input-noise std drawn from [0, 0.003] (data.noise_draw=uniform, the same mean std as the
-  noise of one step, clean inputs included) on top of the lookahead; it had the lowest validation
-  RMSE of any row at step 1,000 of its first seed, so it got a second seed.
+  noise of one step, clean inputs included) on top of the lookahead; worse than the lookahead on
+  the 20 validation plates, with the same strain error after the first step, so no second seed.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -94,5 +94,5 @@ grid:
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, data.noise_correction=0.6]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [2], tag: noise15e4_contact,
      overrides: [data.noise_std=0.0015, train.contact_weight=10]}
-  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise3e3u_lookahead,
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3u_lookahead,
      overrides: [data.noise_std=0.003, data.noise_draw=uniform, model.edge_lookahead=true]}
