@@ -46,6 +46,9 @@ description: >
   sample's input-noise std drawn from [0, 0.003] (data.noise_draw=uniform, the same mean std as the
   noise of one step, clean inputs included) on top of the lookahead; worse than the lookahead on
   the 20 validation plates, with the same strain error after the first step, so no second seed.
+  The strain error after that first step sits mostly in the part of the step's error that changes
+  from node to node, so one pass of neighbour smoothing of the decoded motion
+  (model.output_smoothing=1, a weightless smoothness prior) on top of the lookahead.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -96,3 +99,5 @@ grid:
      overrides: [data.noise_std=0.0015, train.contact_weight=10]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise3e3u_lookahead,
      overrides: [data.noise_std=0.003, data.noise_draw=uniform, model.edge_lookahead=true]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_smooth1,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true, model.output_smoothing=1]}

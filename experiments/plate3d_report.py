@@ -1,11 +1,11 @@
 """The 3D recipe study in words and numbers, read from its run records
 (``results/plate3d_recipes/runs/*.json``) and the rollout / one-step diagnostics of its runs
-(``results/plate3d_recipes/diagnostics/``, written by ``experiments/rollout_diagnostic.py`` and
-``experiments/one_step_error.py``): per row the validation RMSE beside the trivial predictors, the
+(``results/plate3d_recipes/diagnostics/``, written by ``experiments/rollout_diagnostic.py``,
+``experiments/one_step_error.py`` and ``experiments/strain_breakdown.py``): per row the validation RMSE beside the trivial predictors, the
 mesh-edge strain error beside the true strains, steps and wall time (and their sum over the finished runs); per
 2-hour candidate for the shipped model its validation curve; per diagnosed run how large
 its steps are against the true ones, from the true state and in its own rollout; the shipped
-model's strain error against rollout step. Rewrites the block
+model's strain error against rollout step and where it sits. Rewrites the block
 between ``<!-- plate3d:start -->`` and ``<!-- plate3d:end -->`` of docs/accuracy.md.
 
 Usage: python experiments/plate3d_report.py [--print]"""
@@ -111,6 +111,26 @@ def strain_lines() -> list[str]:
                "step, not only less drift." if first > 0.5 else ".")]
 
 
+def breakdown_lines() -> list[str]:
+    """Where the shipped model's strain error sits (``diagnostics/strain_breakdown_plate3d.json``,
+    the output of ``experiments/strain_breakdown.py``): after its first step, the error, its rough
+    part and the strain error with and without that part; over the rollout, by edge direction."""
+    path = OUT / "diagnostics" / "strain_breakdown_plate3d.json"
+    if not path.exists():
+        return []
+    d = json.loads(path.read_text())
+    f, axes = d["after_first_step_mean_over_plates"], d["edges_along_axis"]
+    by_axis = "; ".join(f"{axis}: strain error {a['strain_error_rms']:.2g} against true strains {a['true_strain_rms']:.2g}, "
+                        f"{a['share_of_squared_strain_error']:.0%} of the squared strain error" for axis, a in axes.items())
+    split = "validation" if d["split"] == "valid" else d["split"]
+    return [f"- the shipped `plate3d` on {d['plates']} {split} plates "
+            f"(`python experiments/strain_breakdown.py plate3d --data data/plate3d_v2 --plates {d['plates']}`): after its "
+            f"first step from the true state, position error {f['error_rms']:.2g} (RMS over normal nodes), of which the "
+            f"rough part (each node's error minus its mesh neighbours' mean) {f['rough_rms']:.2g}; strain error "
+            f"{f['strain_error_rms']:.2g}, {f['strain_error_rms_without_rough_part']:.2g} with the rough part taken out. "
+            f"Over the rollout, edges mostly along x (the plate's length), y, z (its thickness): {by_axis}"]
+
+
 def ratios(summary: dict) -> str:
     """An evaluation summary's rollout RMSE over both trivial predictors' and strain error over the true strains."""
     return (f"{summary['rmse_vs_follow']['mean']:.3g}× rigid follow, {summary['rmse_vs_rest']['mean']:.3g}× rest, "
@@ -149,8 +169,9 @@ def block() -> list[str]:
             + ["", "Two-hour trainings on all 120 training plates, candidates for the shipped `plate3d` "
                    "(`results/plate3d_recipes/candidates/`; validation during training on 10 plates, so the "
                    "numbers compare among these lines, not with the rows above):"] + candidate_lines(candidates)
-            + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`):"]
-            + diagnostic_lines() + strain_lines()
+            + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`, "
+                   "`experiments/strain_breakdown.py`):"]
+            + diagnostic_lines() + strain_lines() + breakdown_lines()
             + ["", f"Compute of the finished rows: {sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over "
                f"{len(runs)} runs (`wall_time_s` of the run records, scoring included); the 2-hour candidates: "
                f"{sum(c['summary']['wall_time_s'] for c in candidates) / 3600:.1f} core-hours of training over "

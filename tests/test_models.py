@@ -10,7 +10,7 @@ from sgunet.graph.hetero import StaticGraph, build_topology
 from sgunet.graph.records import ModelInputs
 from sgunet.models import build_model, parameter_count, receptive_field
 from sgunet.graph.features import feature_sizes
-from sgunet.models.layers import GraphNetBlock
+from sgunet.models.layers import GraphNetBlock, neighbour_smoothing
 
 
 def grid_mesh(nx, ny, seed=0):
@@ -125,6 +125,56 @@ def test_bad_model_config():
         build_model({"type": "gcn"})
     with pytest.raises(ValueError, match="ratios"):
         build_model(small_cfg("sgunet", ratios=[0]))
+    with pytest.raises(ValueError, match="model.output_smoothing must be >= 0"):
+        build_model(small_cfg("sgunet", output_smoothing=-1))
+
+
+def test_neighbour_smoothing_by_hand():
+    """On a ring of 4 nodes (edges both ways) a checkerboard shrinks by 1 - 2 * weight per pass and
+    a constant passes unchanged; a node left out is neither smoothed nor averaged in, and a kept
+    node whose only neighbour is left out stays as it is."""
+    ring = [(0, 1), (1, 2), (2, 3), (3, 0)]
+    both = ring + [(j, i) for i, j in ring] + [(4, 5), (5, 4)]  # nodes 4 and 5: a pair, 5 left out
+    index = torch.tensor(both).T
+    keep = torch.tensor([True, True, True, True, True, False])
+    checker = torch.tensor([[1.0], [-1.0], [1.0], [-1.0], [7.0], [3.0]])
+    once = neighbour_smoothing(checker, index, keep, passes=1, weight=0.25)
+    torch.testing.assert_close(once, torch.tensor([[0.5], [-0.5], [0.5], [-0.5], [7.0], [3.0]]))
+    twice = neighbour_smoothing(checker, index, keep, passes=2, weight=0.25)
+    torch.testing.assert_close(twice[:4], 0.25 * checker[:4])
+    assert torch.equal(neighbour_smoothing(checker, index, keep, passes=1, weight=0.5)[:4], torch.zeros(4, 1))
+    constant = torch.full((6, 2), 2.5)
+    torch.testing.assert_close(neighbour_smoothing(constant, index, keep, passes=3), constant)
+    # a spike at node 0 spreads to its two neighbours: 0.5 * 1 stays, 0.5 * (1/2) goes to each
+    spike = torch.zeros(6, 1)
+    spike[0] = 1.0
+    torch.testing.assert_close(neighbour_smoothing(spike, index, keep, passes=1)[:4, 0], torch.tensor([0.5, 0.25, 0.0, 0.25]))
+    assert neighbour_smoothing(checker, index, keep, passes=0) is checker
+
+
+@pytest.mark.parametrize("kind", ["sgunet", "mgn"])
+def test_output_smoothing_smooths_the_decoded_field_of_the_nodes_that_move(kind):
+    """``model.output_smoothing``: the same weights give the unsmoothed decoded field passed once
+    through :func:`neighbour_smoothing` over the mesh edges among non-kinematic nodes; kinematic
+    nodes and element nodes keep their values; no weights are added."""
+    torch.manual_seed(0)
+    pos, cells, x_t, x_next = grid_mesh(5, 4)
+    node_type = np.zeros(len(pos), int)
+    node_type[:5] = 3  # a clamped row: kinematic, left out of the loss and of the smoothing
+    cfg = small_cfg(kind)
+    batch = batch_of(graph_for(pos, cells, x_t, x_next, cfg.get("ratios", []), node_type=node_type)[1])
+    plain = build_model(cfg).eval()
+    smooth = build_model({**cfg, "output_smoothing": 1}).eval()
+    smooth.load_state_dict(plain.state_dict())
+    assert parameter_count(smooth) == parameter_count(plain)
+    with torch.no_grad():
+        m, e = plain(batch, normalized_inputs(batch))
+        ms, es = smooth(batch, normalized_inputs(batch))
+    assert not batch.mask_mesh[:5].any() and batch.mask_mesh[5:].all()
+    torch.testing.assert_close(ms, neighbour_smoothing(m, batch.edge_sets["mm"].index, batch.mask_mesh, 1))
+    torch.testing.assert_close(ms[:5], m[:5])
+    torch.testing.assert_close(es, e)
+    assert (ms[5:] - m[5:]).abs().max() > 1e-4
 
 
 def test_table1_2d_rows_train_with_one_recipe():

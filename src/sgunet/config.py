@@ -44,7 +44,8 @@ SCHEMA = {
              "noise_correction": NUMBER},
     "model": {"type": ("sgunet", "mgn"), "dim": (2, 3), "latent": INT, "hidden_layers": INT, "encoder_steps": INT,
               "gunet_steps": INT, "ratios": INTS, "processor_steps": INT, "node_displacement": FLAG, "history": FLAG,
-              "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement", "step_change")},
+              "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement", "step_change"),
+              "output_smoothing": INT},
     "train": {"batch_size": INT, "steps": INT, "lr": NUMBER, "lr_final": NUMBER, "lr_warmup": INT,
               "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG, "edge_loss": NUMBER, "contact_weight": NUMBER,
               "valid_every": INT, "valid_trajectories": INT, "valid_steps": (INT, None), "log_every": INT,
@@ -180,6 +181,7 @@ class ModelConfig:
     edge_strain: bool = False
     edge_lookahead: bool = False
     target: str = "delta"
+    output_smoothing: int = 0  # passes of neighbour smoothing over the decoded mesh-node field
 
     @property
     def pooling_ratios(self) -> list[int]:

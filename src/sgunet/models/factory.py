@@ -21,10 +21,12 @@ def input_sizes(cfg: ModelConfig | dict) -> dict:
 
 def build_model(cfg: ModelConfig | dict) -> SguNet | MeshGraphNet:
     """cfg: {type: sgunet|mgn, dim, latent, hidden_layers, encoder_steps, gunet_steps + ratios | processor_steps},
-    and the optional inputs of :func:`input_sizes`."""
+    the optional inputs of :func:`input_sizes` and ``output_smoothing`` (passes over the decoded field)."""
     cfg = model_config(cfg)
+    if cfg.output_smoothing < 0:
+        raise ValueError(f"model.output_smoothing must be >= 0 (passes), got {cfg.output_smoothing}")
     common = dict(dim=cfg.dim, latent=cfg.latent, encoder_steps=cfg.encoder_steps, hidden_layers=cfg.hidden_layers,
-                  sizes=input_sizes(cfg))
+                  sizes=input_sizes(cfg), output_smoothing=cfg.output_smoothing)
     if cfg.type == "sgunet":
         if any(r < 1 for r in cfg.ratios):
             raise ValueError(f"model.ratios must be >= 1, got {list(cfg.ratios)}")

@@ -12,7 +12,7 @@ from torch import nn
 from ..graph.batch import GraphBatch
 from ..graph.features import feature_sizes
 from ..graph.records import EDGE_SETS, ModelInputs
-from .layers import MLP, GraphNetBlock, Processor
+from .layers import MLP, GraphNetBlock, Processor, neighbour_smoothing
 
 EDGE_INPUTS = tuple(EDGE_SETS)
 
@@ -61,11 +61,15 @@ class Decoder(nn.Module):
 
 class MeshSimulator(nn.Module):
     """Encoder -> ``process`` (GUnet or flat Processor on G^E) -> Decoder. ``sizes``: raw feature
-    widths (:func:`feature_sizes`; default: the paper's features of a d-dimensional mesh)."""
+    widths (:func:`feature_sizes`; default: the paper's features of a d-dimensional mesh).
+    ``output_smoothing``: passes of :func:`~.layers.neighbour_smoothing` over the mesh edges applied
+    to the decoded mesh-node field (0: none), a prior that the motion of an elastic body is smooth
+    from node to node; it has no weights, so it leaves transfer and parameter counts as they are."""
 
-    def __init__(self, dim: int, latent: int, encoder_steps: int, hidden_layers: int = 2, sizes: dict | None = None):
+    def __init__(self, dim: int, latent: int, encoder_steps: int, hidden_layers: int = 2, sizes: dict | None = None,
+                 output_smoothing: int = 0):
         super().__init__()
-        self.dim, self.latent = dim, latent
+        self.dim, self.latent, self.output_smoothing = dim, latent, output_smoothing
         self.encoder = Encoder(sizes or feature_sizes(dim), latent, encoder_steps, hidden_layers)
         self.decoder = Decoder(dim, latent, hidden_layers)
 
@@ -77,4 +81,6 @@ class MeshSimulator(nn.Module):
         """Normalised inputs -> normalised Delta x of mesh nodes [N, d] and element nodes [C, d]."""
         h_mesh, h_elem, e_elem, e_em = self.encoder(batch, inputs)
         h_elem = self.process(batch, h_elem, e_elem)
-        return self.decoder(batch, h_mesh, h_elem, e_em)
+        out_mesh, out_elem = self.decoder(batch, h_mesh, h_elem, e_em)
+        out_mesh = neighbour_smoothing(out_mesh, batch.edge_sets["mm"].index, batch.mask_mesh, self.output_smoothing)
+        return out_mesh, out_elem

@@ -19,6 +19,29 @@ def scatter_mean(src: torch.Tensor, index: torch.Tensor, size: int) -> torch.Ten
     return total / count.clamp(min=1).unsqueeze(1)
 
 
+def neighbour_smoothing(values: torch.Tensor, edge_index: torch.Tensor, keep: torch.Tensor, passes: int,
+                        weight: float = 0.5) -> torch.Tensor:
+    """``passes`` Jacobi passes of Laplacian smoothing of a node field ``values`` [N, F] over
+    ``edge_index`` [2, E] (messages j -> i; both directions for a mesh), among the nodes of ``keep``
+    [N] bool: v_i <- (1 - weight) v_i + weight * mean of v_j over the edges j -> i with both ends
+    kept. Nodes outside ``keep`` (kinematic ones, whose predictions are replaced) are neither
+    smoothed nor averaged in; a kept node without a kept neighbour stays as it is. A field that is
+    the same at a node and its neighbours passes unchanged; one that alternates from node to node
+    (a checkerboard) shrinks by the factor 1 - 2 * weight per pass."""
+    if passes <= 0:
+        return values
+    src, dst = edge_index
+    both = keep[src] & keep[dst]
+    src, dst = src[both], dst[both]
+    count = torch.zeros(values.shape[0], dtype=values.dtype, device=values.device).index_add_(
+        0, dst, torch.ones_like(dst, dtype=values.dtype))
+    has = (count > 0).unsqueeze(1)
+    for _ in range(passes):
+        mean = scatter_sum(values[src], dst, values.shape[0]) / count.clamp(min=1).unsqueeze(1)
+        values = torch.where(has, (1.0 - weight) * values + weight * mean, values)
+    return values
+
+
 class MLP(nn.Module):
     """``hidden_layers`` ReLU layers of width ``hidden`` then a linear output, optionally LayerNorm
     (MeshGraphNets: LayerNorm everywhere except on decoders)."""

@@ -57,8 +57,8 @@ class SguNet(MeshSimulator):
     Forward: ``(batch, inputs)`` -> normalised Delta x of mesh nodes [N, d] and element nodes [C, d]."""
 
     def __init__(self, dim: int, latent: int, encoder_steps: int, gunet_steps: int, ratios, hidden_layers: int = 2,
-                 sizes: dict | None = None):
-        super().__init__(dim, latent, encoder_steps, hidden_layers, sizes)
+                 sizes: dict | None = None, output_smoothing: int = 0):
+        super().__init__(dim, latent, encoder_steps, hidden_layers, sizes, output_smoothing)
         self.gunet = GUnet(ratios, gunet_steps, latent, hidden_layers)
 
     def process(self, batch: GraphBatch, h_elem: torch.Tensor, e_elem: torch.Tensor) -> torch.Tensor:
