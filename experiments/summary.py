@@ -172,13 +172,20 @@ def claim_lines(t2, pre):
 
 
 def claim_lines_3d(t3):
-    """Table 3's claim: FT-Uniform better than scratch at 1/8 of the 3D training plates."""
+    """Table 3's claims: FT-Uniform better than scratch at 1/8 of the 3D training plates; SguNet at
+    most MGN's error at equal parameters (the Table 1 rows) where both scratch cells have run."""
     for model in ("sgunet", "mgn"):
         a, b = cell(t3, model, "scratch", 8), cell(t3, model, "uniform", 8)
         if len(a) and len(b):
             g, ref = gain(a.mean(), b.mean()), gain(PAPER_T3[(model, "scratch")][2], PAPER_T3[(model, "uniform")][2])
             yield (f"- FT-Uniform better than scratch at 1/8 of the 3D plates ({model}; paper {ref:+.2f}%): "
                    f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} / {len(b)} seeds).")
+    for f in (1, 4, 8):
+        sg, mg = cell(t3, "sgunet", "scratch", f), cell(t3, "mgn", "scratch", f)
+        if len(sg) and len(mg):
+            yield (f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} of the "
+                   f"3D plates): {sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}, "
+                   f"{len(sg)} / {len(mg)} seeds).")
 
 
 def pretrain_section(pre):
