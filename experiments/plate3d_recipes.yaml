@@ -48,7 +48,8 @@ description: >
   the 20 validation plates, with the same strain error after the first step, so no second seed.
   The strain error after that first step sits mostly in the part of the step's error that changes
   from node to node, so one pass of neighbour smoothing of the decoded motion
-  (model.output_smoothing=1, a weightless smoothness prior) on top of the lookahead.
+  (model.output_smoothing=1, a weightless smoothness prior) on top of the lookahead; it doubled
+  the strain error, so no second seed.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
