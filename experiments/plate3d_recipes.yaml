@@ -42,7 +42,7 @@ description: >
   between the two (data.noise_correction=0.6) on top of the lookahead, which on its first seed
   lowered both and got a second seed; and the contact weight's second seed. Then, for the shipped
   plate3d's strain error after its first step on a plate still at rest (0.0051 where the true strains
-  are 0: a model that only ever saw noisy inputs undoes noise that a clean input lacks), each
+  are 0; the guess: a model that only ever saw noisy inputs undoes noise that a clean input lacks), each
   sample's input-noise std drawn from [0, 0.003] (data.noise_draw=uniform, the same mean std as the
   noise of one step, clean inputs included) on top of the lookahead; worse than the lookahead on
   the 20 validation plates, with the same strain error after the first step, so no second seed.
