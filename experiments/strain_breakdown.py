@@ -55,16 +55,17 @@ def main():
         rest = traj["mesh_pos"].astype(float)
         edges, normal = scored_edges(topo), topo.node_type == NORMAL
         error = pred[1] - truth[1]
+        rough = rough_part(error, edges)
         rms = lambda v: float(np.sqrt((v[normal] ** 2).sum(-1).mean()))  # noqa: E731
         first["error_rms"].append(rms(error))
-        first["rough_rms"].append(rms(rough_part(error, edges)))
-        strain_error = edge_strains(pred[1:], rest, edges) - edge_strains(truth[1:], rest, edges)
+        first["rough_rms"].append(rms(rough))
+        true = edge_strains(truth[1:], rest, edges)
+        strain_error = edge_strains(pred[1:], rest, edges) - true
         first["strain_error_rms"].append(float(np.sqrt(np.mean(strain_error[0] ** 2))))
-        smooth = truth[1] + error - rough_part(error, edges)  # the first step with its rough part taken out
-        smooth_error = edge_strains(smooth[None], rest, edges) - edge_strains(truth[1:2], rest, edges)
+        smooth = truth[1] + error - rough  # the first step with its rough part taken out
+        smooth_error = edge_strains(smooth[None], rest, edges) - true[:1]
         first["strain_error_rms_without_rough_part"].append(float(np.sqrt(np.mean(smooth_error ** 2))))
         along = np.abs(rest[edges[0]] - rest[edges[1]]).argmax(axis=1)
-        true = edge_strains(truth[1:], rest, edges)
         for i, axis in enumerate("xyz"):
             squares[axis]["error"] += float((strain_error[:, along == i] ** 2).sum())
             squares[axis]["true"] += float((true[:, along == i] ** 2).sum())

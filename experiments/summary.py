@@ -158,11 +158,7 @@ def claim_lines(t2, pre):
             if len(u) and len(n):
                 yield (f"- Uniform at least as good as First-N ({model}, {'all' if f == 1 else f'1/{f}'} data): "
                        f"{u.mean():.4g} vs {n.mean():.4g}, {verdict(u.mean() <= n.mean())} ({welch(u, n)}).")
-    for f in (1, 8, 16):
-        sg, mg = cell(t2, "sgunet", "scratch", f), cell(t2, "mgn", "scratch", f)
-        if len(sg) and len(mg):
-            yield (f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} data): "
-                   f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}).")
+    yield from sgunet_vs_mgn(t2, (1, 8, 16), "data")
     runs = {r["model"]: r["scores"].get("test", r["scores"].get("valid")) for r in pre}
     if {"sgunet", "mgn"} <= set(runs):
         s, m = runs["sgunet"]["rmse_all"], runs["mgn"]["rmse_all"]
@@ -180,12 +176,18 @@ def claim_lines_3d(t3):
             g, ref = gain(a.mean(), b.mean()), gain(PAPER_T3[(model, "scratch")][2], PAPER_T3[(model, "uniform")][2])
             yield (f"- FT-Uniform better than scratch at 1/8 of the 3D plates ({model}; paper {ref:+.2f}%): "
                    f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} / {len(b)} seeds).")
-    for f in (1, 4, 8):
-        sg, mg = cell(t3, "sgunet", "scratch", f), cell(t3, "mgn", "scratch", f)
+    yield from sgunet_vs_mgn(t3, (1, 4, 8), "of the 3D plates", seeds=True)
+
+
+def sgunet_vs_mgn(runs, fractions, what, seeds=False):
+    """The claim SguNet at most MGN's error at equal parameters (the Table 1 rows, scratch), at each
+    fraction where both cells have run; ``what`` names the data, ``seeds`` adds the seed counts."""
+    for f in fractions:
+        sg, mg = cell(runs, "sgunet", "scratch", f), cell(runs, "mgn", "scratch", f)
         if len(sg) and len(mg):
-            yield (f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} of the "
-                   f"3D plates): {sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}, "
-                   f"{len(sg)} / {len(mg)} seeds).")
+            counts = f", {len(sg)} / {len(mg)} seeds" if seeds else ""
+            yield (f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} {what}): "
+                   f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}{counts}).")
 
 
 def pretrain_section(pre):

@@ -44,8 +44,7 @@ def load_spec(path: str | Path, check: bool = False) -> dict:
     for key in ("name", "data", "out", "runs_dir", "models", "steps", "grid"):
         if key not in spec:
             raise ValueError(f"{path}: experiment spec lacks '{key}'")
-    pictures = spec.get("pictures") or []
-    pictures = pictures if isinstance(pictures, list) else [pictures]
+    pictures = picture_entries(spec)
     unknown = (sorted(set(spec) - SPEC_KEYS) + [f"grid[{i}].{k}" for i, g in enumerate(spec["grid"])
                                                 for k in sorted(set(g) - GRID_KEYS)]
                + [f"pictures.{k}" for p in pictures for k in sorted(set(p) - PICTURE_KEYS)])
@@ -58,6 +57,12 @@ def load_spec(path: str | Path, check: bool = False) -> dict:
     if check:
         check_runs(path, spec, run_list(spec))
     return spec
+
+
+def picture_entries(spec: dict) -> list[dict]:
+    """The spec's ``pictures`` as a list of entries (one mapping or a list of them; none: [])."""
+    want = spec.get("pictures") or []
+    return want if isinstance(want, list) else [want]
 
 
 def run_list(spec: dict) -> list[dict]:
@@ -208,13 +213,7 @@ def rollout_pictures(spec: dict) -> list[Path]:
     those (e.g. another seed for a fraction whose runs of seed S are gone). A finished run whose
     checkpoint is not on this machine is named in a warning, and a picture that exists is then kept
     rather than drawn again without it."""
-    want = spec.get("pictures")
-    if not want:
-        return []
-    written = []
-    for entry in want if isinstance(want, list) else [want]:
-        written += _rollout_pictures(spec, entry)
-    return written
+    return [path for entry in picture_entries(spec) for path in _rollout_pictures(spec, entry)]
 
 
 def _rollout_pictures(spec: dict, want: dict) -> list[Path]:

@@ -33,12 +33,11 @@ def neighbour_smoothing(values: torch.Tensor, edge_index: torch.Tensor, keep: to
     src, dst = edge_index
     both = keep[src] & keep[dst]
     src, dst = src[both], dst[both]
-    count = torch.zeros(values.shape[0], dtype=values.dtype, device=values.device).index_add_(
-        0, dst, torch.ones_like(dst, dtype=values.dtype))
-    has = (count > 0).unsqueeze(1)
+    has = torch.zeros(values.shape[0], dtype=torch.bool, device=values.device)
+    has[dst] = True
     for _ in range(passes):
-        mean = scatter_sum(values[src], dst, values.shape[0]) / count.clamp(min=1).unsqueeze(1)
-        values = torch.where(has, (1.0 - weight) * values + weight * mean, values)
+        mean = scatter_mean(values[src], dst, values.shape[0])
+        values = torch.where(has.unsqueeze(1), (1.0 - weight) * values + weight * mean, values)
     return values
 
 
