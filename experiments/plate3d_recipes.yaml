@@ -49,7 +49,11 @@ description: >
   The strain error after that first step sits mostly in the part of the step's error that changes
   from node to node, so one pass of neighbour smoothing of the decoded motion
   (model.output_smoothing=1, a weightless smoothness prior) on top of the lookahead; it doubled
-  the strain error, so no second seed.
+  the strain error, so no second seed. Then the loss on relative motion along mesh edges per unit of
+  rest length, on top of the lookahead (train.edge_loss=1 with train.edge_loss_per_length=true: the
+  error of the displacement gradient, which the strain error sees; the edges through the plate's
+  thickness are the shortest and carry 44% of the shipped plate3d's squared strain error), two seeds
+  beside the lookahead's two.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -102,3 +106,5 @@ grid:
      overrides: [data.noise_std=0.003, data.noise_draw=uniform, model.edge_lookahead=true]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_smooth1,
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, model.output_smoothing=1]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise15e4_lookahead_edgelength,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true, train.edge_loss=1.0, train.edge_loss_per_length=true]}

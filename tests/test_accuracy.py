@@ -1,4 +1,6 @@
 """Learnable data (the continuity rule), the trivial predictors, and the pushforward and unrolled recipes."""
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -145,6 +147,28 @@ def test_edge_loss_scores_differences_along_mesh_edges(plate_data):
         raw = batch.target_mesh  # data units: the untrained normaliser's units are too large for float32 here
         torch.testing.assert_close(sim._edge_error(batch, raw + shift, raw), 0.25 * one_kinematic)
     assert 0 < one_kinematic < 1
+
+
+def test_edge_loss_per_length_divides_each_edge_error_by_its_rest_length(plate_data):
+    ds = TrajectoryDataset(plate_data, "train", [2], 0.12)
+    batch = ds[[(3, 0)]]
+    mm = batch.edge_sets["mm"]
+    torch.manual_seed(0)
+    target = torch.randn_like(batch.target_mesh)
+    pred = target + 0.1 * torch.randn_like(target)
+    # by hand, edge by edge: rest lengths from the rest-space edge vectors, over their mean on the scored edges
+    mask = batch.mask_mesh.tolist()
+    edges = [(i, j, float(v.norm())) for (i, j), v in zip(mm.index.t().tolist(), mm.features[:, :2]) if mask[i] or mask[j]]
+    mean = np.mean([length for _, _, length in edges])
+    value = lambda i: pred[i] if mask[i] else target[i]  # noqa: E731
+    errors = [float(((value(i) - value(j)) - (target[i] - target[j])).pow(2).sum()) * (mean / length) ** 2
+              for i, j, length in edges]
+    got = LearnedSimulator._edge_error(batch, pred, target, per_length=True)
+    torch.testing.assert_close(float(got), sum(errors) / len(errors), rtol=1e-5, atol=0)
+    assert not torch.isclose(got, LearnedSimulator._edge_error(batch, pred, target))  # the plate's edges differ in length
+    # the same mesh three times larger: the mean length cancels, the loss is unchanged
+    larger = dataclasses.replace(batch, edge_sets={**batch.edge_sets, "mm": mm._replace(features=3 * mm.features)})
+    torch.testing.assert_close(LearnedSimulator._edge_error(larger, pred, target, per_length=True), got)
 
 
 def test_contact_weight_weights_the_nodes_where_contact_edges_end(plate_data):

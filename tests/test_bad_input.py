@@ -40,6 +40,7 @@ def plates3d(tmp_path_factory):
     (["train", "sgunet_deformable_plate", "--minutes", "-1"], "train.minutes must be positive, got -1"),
     (["train", "sgunet_deformable_plate", "train.batch_size=0"], "train.batch_size must be at least 1"),
     (["train", "sgunet_deformable_plate", "train.edge_loss=-0.5"], "train.edge_loss must be zero or positive, got -0.5"),
+    (["train", "sgunet_deformable_plate", "train.edge_loss_per_length=true"], "train.edge_loss_per_length weighs the edge loss: it needs train.edge_loss > 0"),
     (["train", "sgunet_deformable_plate", "train.contact_weight=-1"], "train.contact_weight must be zero or positive, got -1"),
     (["train", "sgunet_deformable_plate", "train.grad_clip=-1"], "train.grad_clip must be zero or positive, got -1"),
     (["train", "sgunet_deformable_plate", "model.latent=wide"], "config key 'model.latent' must be an integer"),

@@ -47,7 +47,8 @@ SCHEMA = {
               "edge_strain": FLAG, "edge_lookahead": FLAG, "target": ("delta", "displacement", "step_change"),
               "output_smoothing": INT},
     "train": {"batch_size": INT, "steps": INT, "lr": NUMBER, "lr_final": NUMBER, "lr_warmup": INT,
-              "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG, "edge_loss": NUMBER, "contact_weight": NUMBER,
+              "lr_schedule": ("exponential", "cosine"), "grad_clip": NUMBER, "loss_on_elements": FLAG, "edge_loss": NUMBER, "edge_loss_per_length": FLAG,
+              "contact_weight": NUMBER,
               "valid_every": INT, "valid_trajectories": INT, "valid_steps": (INT, None), "log_every": INT,
               "checkpoint_every": INT, "seed": INT, "fraction": INT, "precision": ("fp32", "bf16", "auto"), "device": TEXT,
               "pushforward": INT, "pushforward_after": INT, "unroll": INT, "unroll_after": INT, "compile": FLAG, "ema_decay": NUMBER, "minutes": NUMBER,
@@ -208,6 +209,7 @@ class TrainConfig:
     grad_clip: float = 1.0
     loss_on_elements: bool = True
     edge_loss: float = 0.0  # weight of the loss on relative motion along mesh edges (LearnedSimulator)
+    edge_loss_per_length: bool = False  # that loss per unit of rest length: the error of the displacement gradient
     contact_weight: float = 0.0  # extra node-loss weight where a contact edge ends (LearnedSimulator)
     valid_every: int = 1000
     valid_trajectories: int = 10

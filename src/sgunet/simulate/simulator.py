@@ -38,19 +38,22 @@ class LearnedSimulator(nn.Module):
     ``loss_and_delta`` and ``predict_delta`` give Delta x either way. ``edge_loss`` > 0 adds that
     weight times the MSE of the targets' differences along mesh edges (beyond the paper: errors
     that differ between neighbours are what crumples a thin plate, and they are a small part of
-    the per-node MSE). ``contact_weight`` > 0 weights the node loss by 1 + that at element nodes with
+    the per-node MSE); with ``edge_loss_per_length`` each edge's error is divided by its rest length
+    over the mean rest length of the batch's edges, so that the loss measures the error of the
+    displacement gradient, the quantity the strain error sees (short edges, such as those through a
+    thin plate's thickness, strain most for the same error). ``contact_weight`` > 0 weights the node loss by 1 + that at element nodes with
     a contact edge and at their vertices (beyond the paper: the load enters the plate there, and the
     first contact is where a rollout starts to fall behind)."""
 
     def __init__(self, model_cfg: ModelConfig | dict, loss_on_elements: bool = True, precision: str = "fp32",
-                 edge_loss: float = 0.0, contact_weight: float = 0.0):
+                 edge_loss: float = 0.0, contact_weight: float = 0.0, edge_loss_per_length: bool = False):
         super().__init__()
         self.config = model_config(model_cfg)
         self.model = build_model(self.config)
         self.history, self.dim = self.config.history, self.config.dim
         self.normalizers = GraphNormalizers(input_sizes(self.config))
         self.loss_on_elements = loss_on_elements
-        self.edge_loss = float(edge_loss)
+        self.edge_loss, self.edge_loss_per_length = float(edge_loss), bool(edge_loss_per_length)
         self.contact_weight = float(contact_weight)
         self.precision = check_precision(precision)
         self.target = self.config.target
@@ -129,7 +132,7 @@ class LearnedSimulator(nn.Module):
             count = count + weight_elem.sum()
         loss = total / count.clamp(min=1)
         if self.edge_loss > 0:
-            loss = loss + self.edge_loss * self._edge_error(batch, pred_mesh, scaled_mesh)
+            loss = loss + self.edge_loss * self._edge_error(batch, pred_mesh, scaled_mesh, self.edge_loss_per_length)
         return loss, self.normalizers.target_mesh.inverse(pred_mesh) - offset_mesh
 
     def _node_weights(self, batch: GraphBatch) -> tuple[torch.Tensor, torch.Tensor]:
@@ -148,13 +151,18 @@ class LearnedSimulator(nn.Module):
         return weight_mesh, weight_elem
 
     @staticmethod
-    def _edge_error(batch: GraphBatch, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    def _edge_error(batch: GraphBatch, pred: torch.Tensor, target: torch.Tensor, per_length: bool = False) -> torch.Tensor:
         """Squared error of (pred_i - pred_j) - (target_i - target_j), mean over mesh edges (i, j) with at least one
-        predicted end; a kinematic end takes its prescribed target [N, d] -> scalar."""
+        predicted end; a kinematic end takes its prescribed target [N, d] -> scalar. ``per_length``: each
+        edge's error divided by its rest length |X_i - X_j| over the mean rest length of the scored edges."""
         pred = torch.where(batch.mask_mesh[:, None], pred, target)
-        src, dst = batch.edge_sets["mm"].index
+        mm = batch.edge_sets["mm"]
+        src, dst = mm.index
         scored = batch.mask_mesh[src] | batch.mask_mesh[dst]
         err = ((pred[src] - pred[dst]) - (target[src] - target[dst]))[scored] ** 2
+        if per_length:
+            rest = mm.features[scored, pred.shape[1]]  # the rest length column of the mm edge features
+            err = err * (rest.mean() / rest)[:, None] ** 2
         return err.sum() / scored.sum().clamp(min=1)  # summed over dimensions, as the node loss
 
     @torch.no_grad()

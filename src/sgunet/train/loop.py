@@ -36,7 +36,8 @@ class Optimisation:
         tc = cfg.train
         self.cfg = cfg
         torch.manual_seed(tc.seed)
-        self.simulator = LearnedSimulator(cfg.model, tc.loss_on_elements, tc.precision, tc.edge_loss, tc.contact_weight)
+        self.simulator = LearnedSimulator(cfg.model, tc.loss_on_elements, tc.precision, tc.edge_loss, tc.contact_weight,
+                                          tc.edge_loss_per_length)
         self.regularizer, self.report = prepare(self.simulator) if prepare is not None else (None, None)
         self.simulator.to(device)
         if tc.compile:
@@ -136,6 +137,8 @@ def resolved_config(cfg: RunConfig | dict, steps: int | None = None, seed: int |
     for key in ("edge_loss", "contact_weight", "grad_clip"):
         if getattr(tc, key) < 0:
             raise ValueError(f"train.{key} must be zero or positive, got {getattr(tc, key)}")
+    if tc.edge_loss_per_length and tc.edge_loss == 0:
+        raise ValueError("train.edge_loss_per_length weighs the edge loss: it needs train.edge_loss > 0")
     if tc.unroll > 1 and (tc.pushforward or cfg.model.history):
         raise ValueError("train.unroll runs without train.pushforward and model.history")
     return cfg
