@@ -68,15 +68,32 @@ def table(runs, paper, fractions, ratios):
         print(f"| {model} | {method} | " + " | ".join(cells) + " |")
 
 
+def still_falling(runs, model, method, fraction) -> str:
+    """Why a cell is where it is, from its validation curves: how many of its seeds had their
+    lowest validation RMSE at their last validation, and the cell's mean over its last two."""
+    histories = [r["history"] for r in runs if (r["model"], r["method"], r["fraction"], r.get("tag", ""))
+                 == (model, method, fraction, "") and len(r.get("history", [])) >= 2]
+    if not histories:
+        return ""
+    last_best = sum(min(h, key=lambda v: v["valid_rmse"]) is h[-1] for h in histories)
+    before, last = (np.mean([h[i]["valid_rmse"] for h in histories]) for i in (-2, -1))
+    steps = {(h[-2]["step"], h[-1]["step"]) for h in histories}
+    at = "step {} -> {}; ".format(*steps.pop()) if len(steps) == 1 else ""
+    return (f": {last_best} of {len(histories)} seeds at their lowest validation RMSE at their last validation, "
+            f"the mean {before:.4g} -> {last:.4g} over the last two ({at}curves_f{fraction}.png)")
+
+
 def over_limit(runs, fractions, limit, key, what):
-    """The learned cells whose mean ratio to a trivial predictor is above ``limit``."""
+    """The learned cells whose mean ratio to a trivial predictor is above ``limit``, each with its
+    validation curves' trend at the end (:func:`still_falling`)."""
     over = []
     for model in ("sgunet", "mgn"):
         for method in ("scratch", "first-n", "uniform"):
             for f in fractions:
                 ratio = cell(runs, model, method, f, key=key)
                 if len(ratio) and ratio.mean() > limit:
-                    over.append(f"{model} {method} at {'all' if f == 1 else f'1/{f}'} data ({ratio.mean():.2f}×)")
+                    over.append(f"{model} {method} at {'all' if f == 1 else f'1/{f}'} data ({ratio.mean():.2f}×"
+                                f"{still_falling(runs, model, method, f)})")
     if any(key in r["scores"]["test"] for r in runs):
         print(f"- Cells above {limit}× {what}: " + ("; ".join(over) if over else "none") + ".")
 
