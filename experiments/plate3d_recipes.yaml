@@ -31,7 +31,7 @@ description: >
   plate did not give way), and the node loss weighted 10 times higher where contact edges end
   (train.contact_weight=10: the few nodes where the load enters). The pooling of ratio 8 and the
   contact weight, the best two rows on their first seed, together. Then a lever for a more precise
-  single step (the shipped plate3d's strain error after one step from the true state is already
+  single step (the 2-hour lookahead model's strain error after one step from the true state is already
   0.73x the true strains' RMS): on top of the lookahead, the last step's motion as input and the
   change of the step as target (model.target=step_change, MeshGraphNets' acceleration target:
   under the steadily moving actuator consecutive steps are nearly alike, so the target is small),
@@ -40,8 +40,8 @@ description: >
   target, the noise makes up most of the target's variance and the model learns the true step less
   precisely. That target gave the lowest position error and twice the strain error, so a share
   between the two (data.noise_correction=0.6) on top of the lookahead, which on its first seed
-  lowered both and got a second seed; and the contact weight's second seed. Then, for the shipped
-  plate3d's strain error after its first step on a plate still at rest (0.0051 where the true strains
+  lowered both and got a second seed; and the contact weight's second seed. Then, for the 2-hour
+  lookahead model's strain error after its first step on a plate still at rest (0.0051 where the true strains
   are 0; the guess: a model that only ever saw noisy inputs undoes noise that a clean input lacks), each
   sample's input-noise std drawn from [0, 0.003] (data.noise_draw=uniform, the same mean std as the
   noise of one step, clean inputs included) on top of the lookahead; worse than the lookahead on
@@ -52,7 +52,7 @@ description: >
   the strain error, so no second seed. Then the loss on relative motion along mesh edges per unit of
   rest length, on top of the lookahead (train.edge_loss=1 with train.edge_loss_per_length=true: the
   error of the displacement gradient, which the strain error sees; the edges through the plate's
-  thickness are the shortest and carry 44% of the shipped plate3d's squared strain error), two seeds
+  thickness are the shortest and carry 44% of the 2-hour lookahead model's squared strain error), two seeds
   beside the lookahead's two.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2

@@ -87,20 +87,19 @@ def rms(values: list[float]) -> float:
 
 
 def strain_lines() -> list[str]:
-    """Where the shipped model's shape goes wrong: its strain error against rollout step
-    (``diagnostics/strain_per_step_plate3d.json``, the output of ``sgunet evaluate plate3d --json``
-    on the card's fresh plates) beside the true strains at those steps and over the rollout."""
-    path = OUT / "diagnostics" / "strain_per_step_plate3d.json"
-    if not path.exists():
+    """Where the shipped model's shape goes wrong: its strain error against rollout step on the
+    card's fresh plates (its record, ``results/shipped/plate3d.json``) beside the true strains at
+    those steps and over the rollout."""
+    if not SHIPPED.exists():
         return []
-    d = json.loads(path.read_text())
+    d = json.loads(SHIPPED.read_text())["fresh"]
     error, true = d["strain_per_step"], d["true_strain_per_step"]
     shown = [t for t in (1, 10, 50, len(error)) if t <= len(error)]
     scale = rms(true)  # the true strains' RMS over plates and steps
     first = error[0] / scale
     at = ", ".join(f"step {t}: {error[t - 1]:.2g} (true strains {true[t - 1]:.2g})" for t in shown)
     return [f"- the shipped `plate3d` on the card's {d['num_trajectories']} fresh plates "
-            f"(`sgunet evaluate plate3d --data data/plate3d_fresh --json`): strain error RMS over the plates at "
+            f"(`{SHIPPED}`, as `sgunet evaluate plate3d --data data/plate3d_fresh --json` gives them): strain error RMS over the plates at "
             f"rollout {at}; over the whole rollout {rms(error):.2g} against true "
             f"strains of {scale:.2g}. After its first step from the true state the strain error is "
             f"{first:.2g}× the true strains' RMS over the rollout"
@@ -147,9 +146,13 @@ def candidate_lines(candidates: list[dict]) -> list[str]:
     for c in candidates:
         s, fresh, valid = c["summary"], c.get("fresh"), c.get("valid")
         curve = ", ".join(f"{h['step']}: {h['valid_rmse']:.4g}" for h in s["history"])
-        transfer = s.get("transfer")
-        start = f" fine-tuned from `{transfer['pretrained']}` ({transfer['mapping']} mapping)" if transfer else ""
-        lines.append(f"- `{c['tag']}`{start} ({'the shipped `plate3d`' if c['train_command'] == shipped else 'not shipped'}): "
+        transfer, warm = s.get("transfer"), s.get("warm_start")
+        start = (f" fine-tuned from `{transfer['pretrained']}` ({transfer['mapping']} mapping)" if transfer else
+                 f" continued from `{warm['checkpoint']}` (step {warm['step']}), lr {s['config']['train']['lr']:g} -> "
+                 f"{s['config']['train']['lr_final']:g}" if warm else "")
+        state = ("the shipped `plate3d`" if c["train_command"] == shipped
+                 else "shipped before, then replaced" if fresh else "not shipped")
+        lines.append(f"- `{c['tag']}`{start} ({state}): "
                      f"{s['steps']} steps in {s['wall_time_s'] / 60:.0f} min of one core, best validation RMSE "
                      f"{s['best_valid_rmse']:.4g}; at each validation (step: RMSE) {curve}"
                      + (f"; on its {fresh['num_trajectories']} fresh plates (the card's): {ratios(fresh['summary'])}"

@@ -5,7 +5,10 @@ generated data next to the trivial predictors). Every number on the card is read
 ``summary.json`` or measured here; ``NAME.json`` keeps them for reports.
 
 Usage: python experiments/ship_pretrained.py NAME RUN_DIR --data-command CMD --train-command CMD
-           --fresh DIR --fresh-command CMD [--what TEXT] [--split test] [--pool N]
+           --fresh DIR --fresh-command CMD [--what TEXT] [--split test] [--pool N] [--continues RECORD]
+  --continues: for a run warm-started (``sgunet train --init``) from a shipped model's checkpoint,
+          that model's record (``results/shipped/NAME.json``, read before it is replaced): the card
+          names the earlier training command and counts its steps and core-hours in the totals.
   --pool: the size of the training pool of base geometries (ABCD): the card also scores the fresh
           pairs made only of seen geometries apart from those with at least one unseen geometry.
 Writes a rollout picture of the first fresh trajectory, its error and its strain error against
@@ -54,6 +57,20 @@ def transfer_line(transfer: dict) -> str:
             f"{transfer['l2sp']:g}: {kept} of {len(inits)} tensors transferred, the rest initialised at random")
 
 
+def earlier_training(record: dict, summary: dict) -> tuple[dict, str]:
+    """The training a warm-started run continued (``--continues``): what the new record keeps of it
+    and its card line."""
+    start = summary.get("warm_start")
+    if start is None:
+        raise SystemExit("--continues: the run's summary.json has no warm_start (was it trained with --init?)")
+    earlier = {"train_command": record["train_command"], "checkpoint_step": start["step"],
+               **{k: record["run_summary"][k] for k in ("steps", "wall_time_s")}}
+    line = (f"- started from: the step-{start['step']:,} checkpoint of `{earlier['train_command']}` "
+            f"({earlier['steps']:,} steps, {earlier['wall_time_s'] / 3600:.1f} core-hours), then the training below; "
+            f"the steps and core-hours of the headline count both")
+    return earlier, line
+
+
 def by_pool(fresh: dict, data: Path, split: str, pool: int) -> list[str]:
     """Card lines: the fresh pairs whose two geometries both come from the first ``pool`` of the
     pool (seen in training) against those with at least one geometry beyond it."""
@@ -83,6 +100,7 @@ def main():
     p.add_argument("--split", default="test")
     p.add_argument("--what", default="", help="one line: what the model is for")
     p.add_argument("--pool", type=int, help="size of the training pool of base geometries (ABCD)")
+    p.add_argument("--continues", type=Path, help="record of the shipped model the run was warm-started from")
     args = p.parse_args()
     for need in (args.run / "summary.json", args.run / "best.pt"):
         if not need.is_file():
@@ -93,6 +111,7 @@ def main():
     except DataError as e:
         raise SystemExit(str(e)) from None
     summary = json.loads((args.run / "summary.json").read_text())
+    earlier, earlier_line = earlier_training(json.loads(args.continues.read_text()), summary) if args.continues else (None, None)
     state = load_checkpoint(args.run / "best.pt")
     cfg = RunConfig.from_dict(known_keys(state["config"]))
     out = PRETRAINED_DIR / f"{args.name}.pt"
@@ -113,11 +132,12 @@ def main():
         os.replace(staged, out)
     s = fresh["summary"]
     params = parameter_count(build_model(cfg.model))
-    core_hours = summary["wall_time_s"] / 3600
+    core_hours = (summary["wall_time_s"] + (earlier["wall_time_s"] if earlier else 0)) / 3600
+    steps = f"{earlier['checkpoint_step']:,} + {summary['steps']:,}" if earlier else f"{summary['steps']:,}"
     lead = args.what.rstrip(": ")  # "WHAT: MODEL (CONFIG), ..." whether or not WHAT ends with its colon
     transfer = summary.get("transfer")
     trained = f"fine-tuned from `{transfer['pretrained']}` for" if transfer else "trained"
-    headline = (f"{lead + ': ' if lead else ''}{cfg.model.type} ({cfg.name}), {params:,} parameters, {trained} {summary['steps']:,} steps "
+    headline = (f"{lead + ': ' if lead else ''}{cfg.model.type} ({cfg.name}), {params:,} parameters, {trained} {steps} steps "
                 f"({core_hours:.1f} core-hours) on {summary['train_trajectories']} trajectories: on "
                 f"{fresh['num_trajectories']} freshly generated ones {shown(s['rmse_vs_rest']['mean'])}× the rest "
                 f"predictor, {shown(s['rmse_vs_follow']['mean'])}× rigid follow.").strip()
@@ -127,6 +147,7 @@ def main():
             f"- training data: `{args.data_command}` ({summary['train_trajectories']} training, "
             f"{summary['valid_trajectories']} validation trajectories)",
             *([transfer_line(transfer)] if transfer else []),
+            *([earlier_line] if earlier else []),
             f"- training: `{args.train_command}`: {summary['steps']:,} steps at batch {cfg.train.batch_size}, seed "
             f"{summary['seed']}, lr {cfg.train.lr} -> {cfg.train.final_lr} ({cfg.train.lr_schedule}), stopped by "
             f"{summary['stopped_by']}, {summary['wall_time_s'] / 60:.0f} min of wall time on {summary['device']} in "
@@ -153,7 +174,8 @@ def main():
         "steps", "wall_time_s", "stopped_by", "train_trajectories", "valid_trajectories", "best_valid_rmse", "history",
         "device", "precision_ran")}, "fresh": {"command": args.fresh_command, "split": args.split,
         "num_trajectories": fresh["num_trajectories"], "summary": s, **{key: fresh[key] for key in PER_STEP_KEYS}},
-        "data_command": args.data_command, "train_command": args.train_command, "machine": machine(), "size_mb": size_mb}
+        "data_command": args.data_command, "train_command": args.train_command, "machine": machine(), "size_mb": size_mb,
+        **({"continued_from": earlier} if earlier else {})}
     Path("results", "shipped", f"{args.name}.json").write_text(json.dumps(record, indent=2))
     print(headline)
 
