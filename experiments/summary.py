@@ -33,11 +33,15 @@ def load(name):
     return [json.loads(p.read_text()) for p in sorted((ROOT / name / "runs").glob("*.json"))]
 
 
+def cell_runs(runs, model, method, fraction, tag=""):
+    """The run records of one table cell."""
+    return [r for r in runs if (r["model"], r["method"], r["fraction"], r.get("tag", "")) == (model, method, fraction, tag)]
+
+
 def cell(runs, model, method, fraction, tag="", key="rmse_all"):
     """The test scores ``key`` of one table cell's runs (runs without the score, or with a ratio
     against an exact trivial predictor, None, are left out)."""
-    v = [r["scores"]["test"].get(key, {}).get("mean") for r in runs
-         if (r["model"], r["method"], r["fraction"], r.get("tag", "")) == (model, method, fraction, tag)]
+    v = [r["scores"]["test"].get(key, {}).get("mean") for r in cell_runs(runs, model, method, fraction, tag)]
     return np.array([x for x in v if x is not None])
 
 
@@ -71,8 +75,7 @@ def table(runs, paper, fractions, ratios):
 def still_falling(runs, model, method, fraction) -> str:
     """Why a cell is where it is, from its validation curves: how many of its seeds had their
     lowest validation RMSE at their last validation, and the cell's mean over its last two."""
-    histories = [r["history"] for r in runs if (r["model"], r["method"], r["fraction"], r.get("tag", ""))
-                 == (model, method, fraction, "") and len(r.get("history", [])) >= 2]
+    histories = [r["history"] for r in cell_runs(runs, model, method, fraction) if len(r.get("history", [])) >= 2]
     if not histories:
         return ""
     last_best = sum(min(h, key=lambda v: v["valid_rmse"]) is h[-1] for h in histories)
