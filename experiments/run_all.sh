@@ -41,13 +41,15 @@ train_3d="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/
 fresh_3d="sgunet generate deforming_plate --out data/plate3d_fresh --num 20 --split test --seed 41 --steps 100 --options '{\"target_vertices\": 500}'"
 data_3d="sgunet experiment experiments/plate3d_recipes.yaml (its generate section: data/plate3d_v2)"
 what_3d="A 3D plate simulator: a plate clamped at one end, bent by an actuator"
-ship_plate plate3d runs/plate3d "$train_3d" "$fresh_3d" data/plate3d_fresh "$data_3d" "$what_3d"
+[ -f runs/plate3d/summary.json ] || eval "$train_3d --resume"
+[ -f data/plate3d_fresh/meta.json ] || eval "$fresh_3d"
 # then continued from that model's best checkpoint at a lower LR for 115 min more; validation prefers
-# it (docs/accuracy.md), so it replaces the 2-hour model, its card counting both trainings
+# it (docs/accuracy.md), so it is the one shipped, its card counting both trainings
 train_3d_long="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d_long --init runs/plate3d/best.pt --minutes 115 --steps 100000 --seed 2 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=3.0e-4 train.lr_final=1.0e-6 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.edge_lookahead=true"
 [ -f runs/plate3d_long/summary.json ] || eval "$train_3d_long --resume"
 python experiments/ship_pretrained.py plate3d runs/plate3d_long --data-command "$data_3d" --train-command "$train_3d_long" \
-  --fresh data/plate3d_fresh --fresh-command "$fresh_3d" --what "$what_3d" --continues results/shipped/plate3d.json
+  --fresh data/plate3d_fresh --fresh-command "$fresh_3d" --what "$what_3d" \
+  --continues runs/plate3d --continues-command "$train_3d"
 sgunet experiment experiments/table3.yaml --jobs 2
 sgunet experiment experiments/table2.yaml --jobs 2
 python experiments/summary.py --doc docs/experiments.md

@@ -5,10 +5,13 @@ generated data next to the trivial predictors). Every number on the card is read
 ``summary.json`` or measured here; ``NAME.json`` keeps them for reports.
 
 Usage: python experiments/ship_pretrained.py NAME RUN_DIR --data-command CMD --train-command CMD
-           --fresh DIR --fresh-command CMD [--what TEXT] [--split test] [--pool N] [--continues RECORD]
-  --continues: for a run warm-started (``sgunet train --init``) from a shipped model's checkpoint,
-          that model's record (``results/shipped/NAME.json``, read before it is replaced): the card
-          names the earlier training command and counts its steps and core-hours in the totals.
+           --fresh DIR --fresh-command CMD [--what TEXT] [--split test] [--pool N]
+           [--continues RECORD | --continues RUN_DIR --continues-command CMD]
+  --continues: for a run warm-started (``sgunet train --init``) from an earlier model, either that
+          model's shipped record (``results/shipped/NAME.json``, read before it is replaced) or its
+          run folder (with ``summary.json``; then ``--continues-command`` names the command that
+          trained it): the card names the earlier training command and counts its steps and
+          core-hours in the totals.
   --pool: the size of the training pool of base geometries (ABCD): the card also scores the fresh
           pairs made only of seen geometries apart from those with at least one unseen geometry.
 Writes a rollout picture of the first fresh trajectory, its error and its strain error against
@@ -57,6 +60,20 @@ def transfer_line(transfer: dict) -> str:
             f"{transfer['l2sp']:g}: {kept} of {len(inits)} tensors transferred, the rest initialised at random")
 
 
+def earlier_record(path: Path, command: str | None) -> dict:
+    """``--continues`` read as a shipped record: a record file as it is, a run folder as the part of
+    a record the card needs (its training command and its run summary)."""
+    if path.is_dir():
+        if not command:
+            raise SystemExit(f"--continues {path}: a run folder needs --continues-command, the command that trained it")
+        if not (path / "summary.json").is_file():
+            raise SystemExit(f"{path / 'summary.json'}: missing (is {path} a finished run folder?)")
+        return {"train_command": command, "run_summary": json.loads((path / "summary.json").read_text())}
+    if command:
+        raise SystemExit(f"--continues-command: only with a run folder; {path} is a record, which names its command")
+    return json.loads(path.read_text())
+
+
 def earlier_training(record: dict, summary: dict) -> tuple[dict, str]:
     """The training a warm-started run continued (``--continues``): what the new record keeps of it
     and its card line."""
@@ -100,18 +117,22 @@ def main():
     p.add_argument("--split", default="test")
     p.add_argument("--what", default="", help="one line: what the model is for")
     p.add_argument("--pool", type=int, help="size of the training pool of base geometries (ABCD)")
-    p.add_argument("--continues", type=Path, help="record of the shipped model the run was warm-started from")
+    p.add_argument("--continues", type=Path, help="record or run folder of the model the run was warm-started from")
+    p.add_argument("--continues-command", help="with a --continues run folder: the command that trained it")
     args = p.parse_args()
     for need in (args.run / "summary.json", args.run / "best.pt"):
         if not need.is_file():
             raise SystemExit(f"{need}: missing (is {args.run} a finished run folder?)")
+    summary = json.loads((args.run / "summary.json").read_text())
+    if args.continues_command and not args.continues:
+        raise SystemExit("--continues-command: only with --continues RUN_DIR")
+    earlier, earlier_line = (earlier_training(earlier_record(args.continues, args.continues_command), summary)
+                             if args.continues else (None, None))
     try:
         if not TrajectoryStore(args.fresh).split_entries(args.split):
             raise SystemExit(f"{args.fresh}: split '{args.split}' holds no trajectories")
     except DataError as e:
         raise SystemExit(str(e)) from None
-    summary = json.loads((args.run / "summary.json").read_text())
-    earlier, earlier_line = earlier_training(json.loads(args.continues.read_text()), summary) if args.continues else (None, None)
     state = load_checkpoint(args.run / "best.pt")
     cfg = RunConfig.from_dict(known_keys(state["config"]))
     out = PRETRAINED_DIR / f"{args.name}.pt"

@@ -160,26 +160,61 @@ def test_a_misspelt_experiment_spec_key_is_one_line(tmp_path, capsys):
     assert not (tmp_path / "r").exists() and not (tmp_path / "runs").exists() and not (tmp_path / "d").exists()
 
 
-@pytest.mark.parametrize("case", ["no run", "no split"])
+SHIPPING_REFUSALS = {"no run": "summary.json: missing", "no split": "no split 'nosuch'",
+                     "not warm-started": "has no warm_start (was it trained with --init?)",
+                     "earlier run without command": "a run folder needs --continues-command",
+                     "earlier run unfinished": "earlier/summary.json: missing",
+                     "command without earlier run": "--continues-command: only with --continues RUN_DIR"}
+
+
+@pytest.mark.parametrize("case", SHIPPING_REFUSALS)
 def test_shipping_refuses_before_writing_anything(tmp_path, plates3d, case):
+    import json
     import subprocess
     import sys
 
     from sgunet.simulate.shipped import PRETRAINED_DIR
 
-    run_dir = tmp_path / "run"
-    if case == "no split":  # only the files' presence is checked before the data
+    run_dir, earlier = tmp_path / "run", tmp_path / "earlier"
+    if case != "no run":  # only the files' presence is checked before the data
         run_dir.mkdir()
-        (run_dir / "summary.json").write_text("{}")
+        warm = {} if case == "not warm-started" else {"warm_start": {"checkpoint": str(earlier / "best.pt"), "step": 5}}
+        (run_dir / "summary.json").write_text(json.dumps(warm))
         (run_dir / "best.pt").write_bytes(b"")
+    earlier.mkdir()
+    if case != "earlier run unfinished":
+        (earlier / "summary.json").write_text(json.dumps({"steps": 6, "wall_time_s": 1.0}))
+    extra = {"not warm-started": ["--continues", str(earlier), "--continues-command", "t"],
+             "earlier run without command": ["--continues", str(earlier)],
+             "earlier run unfinished": ["--continues", str(earlier), "--continues-command", "t"],
+             "command without earlier run": ["--continues-command", "t"]}.get(case, [])
     before = sorted(p.name for p in PRETRAINED_DIR.iterdir())
     script = Path(__file__).parents[1] / "experiments" / "ship_pretrained.py"
     r = subprocess.run([sys.executable, str(script), "refused", str(run_dir), "--data-command", "x",
                         "--train-command", "y", "--fresh", str(plates3d), "--split", "nosuch",
-                        "--fresh-command", "z"], capture_output=True, text=True, cwd=tmp_path)
+                        "--fresh-command", "z", *extra], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode != 0
     message = r.stderr.strip().splitlines()
     assert len(message) == 1, r.stderr
-    assert ("summary.json: missing" if case == "no run" else "no split 'nosuch'") in message[0]
+    assert SHIPPING_REFUSALS[case] in message[0]
     assert sorted(p.name for p in PRETRAINED_DIR.iterdir()) == before
     assert not (tmp_path / "results").exists()
+
+
+def test_shipping_counts_an_earlier_run_folder_like_its_record(tmp_path):
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("ship_pretrained", Path(__file__).parents[1] / "experiments" / "ship_pretrained.py")
+    ship = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ship)
+    run_summary = {"steps": 6001, "wall_time_s": 7200.0}
+    (tmp_path / "summary.json").write_text(json.dumps(run_summary))
+    record = tmp_path / "record.json"
+    record.write_text(json.dumps({"train_command": "sgunet train a", "run_summary": run_summary}))
+    warm = {"warm_start": {"checkpoint": str(tmp_path / "best.pt"), "step": 6000}}
+    from_folder = ship.earlier_training(ship.earlier_record(tmp_path, "sgunet train a"), warm)
+    assert from_folder == ship.earlier_training(ship.earlier_record(record, None), warm)
+    earlier, line = from_folder
+    assert earlier == {"train_command": "sgunet train a", "checkpoint_step": 6000, "steps": 6001, "wall_time_s": 7200.0}
+    assert "the step-6,000 checkpoint of `sgunet train a` (6,001 steps, 2.0 core-hours)" in line
