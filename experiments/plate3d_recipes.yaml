@@ -52,8 +52,13 @@ description: >
   the strain error, so no second seed. Then the loss on relative motion along mesh edges per unit of
   rest length, on top of the lookahead (train.edge_loss=1 with train.edge_loss_per_length=true: the
   error of the displacement gradient, which the strain error sees; the edges through the plate's
-  thickness are the shortest and carry 44% of the 2-hour lookahead model's squared strain error), two seeds
-  beside the lookahead's two.
+  thickness carry 46% of the shipped model's squared strain error), two seeds
+  beside the lookahead's two. Then the input noise of about half a step (data.noise_std=0.0008) on top of the
+  lookahead: one step from the true state leaves the shipped model's plate strained 0.004-0.005 at every load
+  step (a true step changes the strains by 0.0001), and across the rows the strain error after the first step
+  falls with the share of the noise the target undoes (30%: 0.003; 100%: 0.005-0.006), so a target whose noise
+  to undo is smaller, undone in full, may give the step that precision without the 30% row's weak pull back
+  towards the true states.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -108,3 +113,5 @@ grid:
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, model.output_smoothing=1]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1, 2], tag: noise15e4_lookahead_edgelength,
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, train.edge_loss=1.0, train.edge_loss_per_length=true]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise8e4_lookahead,
+     overrides: [data.noise_std=0.0008, model.edge_lookahead=true]}

@@ -113,21 +113,52 @@ def strain_lines() -> list[str]:
 def breakdown_lines() -> list[str]:
     """Where the shipped model's strain error sits (``diagnostics/strain_breakdown_plate3d.json``,
     the output of ``experiments/strain_breakdown.py``): after its first step, the error, its rough
-    part and the strain error with and without that part; over the rollout, by edge direction."""
+    part and the strain error with and without that part; over the rollout, by edge direction; one step
+    from the true state at several load steps."""
     path = OUT / "diagnostics" / "strain_breakdown_plate3d.json"
     if not path.exists():
         return []
     d = json.loads(path.read_text())
     f, axes = d["after_first_step_mean_over_plates"], d["edges_along_axis"]
     by_axis = "; ".join(f"{axis}: strain error {a['strain_error_rms']:.2g} against true strains {a['true_strain_rms']:.2g}, "
-                        f"{a['share_of_squared_strain_error']:.0%} of the squared strain error" for axis, a in axes.items())
+                        + (f"median rest length {a['rest_length_median']:.2g}, " if "rest_length_median" in a else "")
+                        + f"{a['share_of_squared_strain_error']:.0%} of the squared strain error" for axis, a in axes.items())
     split = "validation" if d["split"] == "valid" else d["split"]
     return [f"- the shipped `plate3d` on {d['plates']} {split} plates "
             f"(`python experiments/strain_breakdown.py plate3d --data data/plate3d_v2 --plates {d['plates']}`): after its "
             f"first step from the true state, position error {f['error_rms']:.2g} (RMS over normal nodes), of which the "
             f"rough part (each node's error minus its mesh neighbours' mean) {f['rough_rms']:.2g}; strain error "
             f"{f['strain_error_rms']:.2g}, {f['strain_error_rms_without_rough_part']:.2g} with the rough part taken out. "
-            f"Over the rollout, edges mostly along x (the plate's length), y, z (its thickness): {by_axis}"]
+            f"Over the rollout, edges mostly along x (the plate's length), y, z (its thickness): {by_axis}"
+            + one_step_sentence(d.get("one_step_from_true_state_mean_over_plates"))]
+
+
+def one_step_sentence(steps: dict | None) -> str:
+    """The breakdown's one step from the true state at several load steps, as a sentence ('' if the
+    record predates it)."""
+    if not steps:
+        return ""
+    at = "; ".join(f"step {t}: true step {v['true_step_rms']:.2g}, the model's {v['model_step_rms']:.2g}, its error "
+                   f"{v['step_error_rms']:.2g}, strain error {v['strain_error_rms']:.2g} against a true strain change of "
+                   f"{v['true_strain_change_rms']:.2g}" for t, v in steps.items())
+    return f". One step from the true state (RMS over normal nodes, strains over edges), at {at}"
+
+
+def first_step_line(runs: list[dict]) -> list[str]:
+    """The strain error after the first step from the true state (the plate still at rest), per row
+    whose record has the per-step series (``strain_per_step`` of its validation scores), with the
+    share of the input noise its target undoes: how precise one step is before any error has built up."""
+    rows = {}
+    for r in runs:
+        series = r["scores"]["valid"].get("strain_per_step")
+        if series and r["method"] == "scratch":
+            rows.setdefault(r.get("tag", ""), []).append((r["seed"], series[0], r["config"]["data"].get("noise_correction", 1.0)))
+    if not rows:
+        return []
+    parts = [f"`{tag}` {', '.join(f'{value:.2g}' for _, value, _ in sorted(rs))} (target undoing {rs[0][2]:.0%} of the noise)"
+             for tag, rs in sorted(rows.items(), key=lambda kv: min(v for _, v, _ in kv[1]))]
+    return [f"- strain error after the first step from the true state on the 20 validation plates (the plate at rest), "
+            f"seed by seed where the record holds the per-step series, lowest first: {'; '.join(parts)}"]
 
 
 def ratios(summary: dict) -> str:
@@ -174,7 +205,7 @@ def block() -> list[str]:
                    "numbers compare among these lines, not with the rows above):"] + candidate_lines(candidates)
             + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`, "
                    "`experiments/strain_breakdown.py`):"]
-            + diagnostic_lines() + strain_lines() + breakdown_lines()
+            + diagnostic_lines() + strain_lines() + breakdown_lines() + first_step_line(runs)
             + ["", f"Compute of the finished rows: {sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over "
                f"{len(runs)} runs (`wall_time_s` of the run records, scoring included); the 2-hour candidates: "
                f"{sum(c['summary']['wall_time_s'] for c in candidates) / 3600:.1f} core-hours of training over "

@@ -4,9 +4,12 @@ the position error, of its rough part (each node's error minus the mean error of
 neighbours: what changes from node to node), the mesh-edge strain error, and the strain error
 that is left with the rough part taken out of the error; over the whole
 rollout, the strain error and the true strains on the edges that run mostly along each axis (x:
-along the plate, z: through its thickness), and the share of the squared strain error those edges
-carry. A smooth error moves a plate without straining it; a rough one strains every edge it
-touches. Prints JSON.
+along the plate, z: through its thickness), their median rest length, and the share of the squared strain error those edges
+carry; and one step from the true state at several steps of the load path (before the contact and
+after it): the RMS over normal nodes of the true step, of the model's step and of its error, the
+strain error of the state it steps to, and how much the true strains change in that step. A
+smooth error moves a plate without straining it; a rough one strains every edge it touches.
+Prints JSON.
 
 Usage: python experiments/strain_breakdown.py RUN --data data/plate3d_v2 [--split valid] [--plates 10]"""
 import argparse
@@ -15,11 +18,14 @@ import json
 import numpy as np
 import torch
 
+from sgunet.graph.builder import GraphBuilder
 from sgunet.mesh import NORMAL
 from sgunet.simulate.dataset import dataset_for
 from sgunet.simulate.evaluate import evaluate_run, load_run
 from sgunet.simulate.metrics import edge_strains
-from sgunet.simulate.rollout import scored_edges
+from sgunet.simulate.rollout import learned_step, scored_edges
+
+ONE_STEP_AT = (0, 3, 10, 30, 60, 90)  # the contact starts between steps 1 and 4 of these load paths
 
 
 def rough_part(error: np.ndarray, edges: np.ndarray) -> np.ndarray:
@@ -43,12 +49,14 @@ def main():
     p.add_argument("--plates", type=int, default=10)
     args = p.parse_args()
     torch.set_num_threads(1)
-    _, cfg = load_run(args.run, "best", device="cpu")
+    sim, cfg = load_run(args.run, "best", device="cpu")
     ds = dataset_for(cfg, args.data, args.split)
     items = ds.items[: args.plates]
     res = evaluate_run(args.run, args.data, args.split, items=items, keep_predictions=True, device="cpu", batch=4)
     first = {"error_rms": [], "rough_rms": [], "strain_error_rms": [], "strain_error_rms_without_rough_part": []}
-    squares = {axis: {"error": 0.0, "true": 0.0, "edges": 0} for axis in "xyz"}
+    squares = {axis: {"error": 0.0, "true": 0.0, "edges": 0, "lengths": []} for axis in "xyz"}
+    one_step = {t: {"true_step_rms": [], "model_step_rms": [], "step_error_rms": [], "strain_error_rms": [],
+                    "true_strain_change_rms": []} for t in ONE_STEP_AT}
     for k, record in enumerate(res["per_trajectory"]):
         topo, traj = ds.topology(k), ds.trajectory(k)
         pred, truth = record["prediction"], traj["world_pos"].astype(float)
@@ -70,14 +78,28 @@ def main():
             squares[axis]["error"] += float((strain_error[:, along == i] ** 2).sum())
             squares[axis]["true"] += float((true[:, along == i] ** 2).sum())
             squares[axis]["edges"] += int((along == i).sum()) * len(true)
+            squares[axis]["lengths"].append(np.linalg.norm(rest[edges[0]] - rest[edges[1]], axis=1)[along == i])
+        builder, strains = GraphBuilder([ds.static_graph(k)]), edge_strains(truth, rest, edges)
+        for t in (t for t in ONE_STEP_AT if t + 1 < len(truth)):
+            previous = torch.from_numpy(truth[t - 1 if t else 0]) if sim.history else None
+            stepped = learned_step(sim, builder, torch.from_numpy(truth[t]), torch.from_numpy(truth[t + 1]), previous).numpy()
+            for key, value in (("true_step_rms", rms(truth[t + 1] - truth[t])), ("model_step_rms", rms(stepped - truth[t])),
+                               ("step_error_rms", rms(stepped - truth[t + 1])),
+                               ("strain_error_rms", float(np.sqrt(np.mean((edge_strains(stepped[None], rest, edges)[0]
+                                                                            - strains[t + 1]) ** 2)))),
+                               ("true_strain_change_rms", float(np.sqrt(np.mean((strains[t + 1] - strains[t]) ** 2))))):
+                one_step[t][key].append(value)
     total = sum(s["error"] for s in squares.values())
     print(json.dumps({
         "run": args.run, "split": args.split, "plates": len(items),
         "after_first_step_mean_over_plates": {k: float(np.mean(v)) for k, v in first.items()},
         "edges_along_axis": {axis: {"strain_error_rms": float(np.sqrt(s["error"] / max(s["edges"], 1))),
                                     "true_strain_rms": float(np.sqrt(s["true"] / max(s["edges"], 1))),
+                                    "rest_length_median": float(np.median(np.concatenate(s["lengths"]))),
                                     "share_of_squared_strain_error": s["error"] / total if total else None}
-                             for axis, s in squares.items()}}, indent=2))
+                             for axis, s in squares.items()},
+        "one_step_from_true_state_mean_over_plates": {str(t): {k: float(np.mean(v)) for k, v in d.items()}
+                                                      for t, d in one_step.items() if d["true_step_rms"]}}, indent=2))
 
 
 if __name__ == "__main__":

@@ -40,8 +40,8 @@ class LearnedSimulator(nn.Module):
     that differ between neighbours are what crumples a thin plate, and they are a small part of
     the per-node MSE); with ``edge_loss_per_length`` each edge's error is divided by its rest length
     over the mean rest length of the batch's edges, so that the loss measures the error of the
-    displacement gradient, the quantity the strain error sees (short edges, such as those through a
-    thin plate's thickness, strain most for the same error). ``contact_weight`` > 0 weights the node loss by 1 + that at element nodes with
+    displacement gradient, the quantity the strain error sees (a short edge strains more than a long
+    one for the same error). ``contact_weight`` > 0 weights the node loss by 1 + that at element nodes with
     a contact edge and at their vertices (beyond the paper: the load enters the plate there, and the
     first contact is where a rollout starts to fall behind)."""
 
