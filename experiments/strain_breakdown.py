@@ -2,9 +2,9 @@
 after the first step from the true state (the plate still at rest), the RMS over normal nodes of
 the position error, of its rough part (each node's error minus the mean error of its mesh
 neighbours: what changes from node to node), the mesh-edge strain error, and the strain error
-that is left with the rough part taken out of the error; over the whole
-rollout, the strain error and the true strains on the edges that run mostly along each axis (x:
-along the plate, z: through its thickness), their median rest length, and the share of the squared strain error those edges
+that is left with the rough part taken out of the error; over the whole rollout, the strain error
+and the true strains on the edges that run mostly along each axis (x: along the plate, z: through
+its thickness), their median rest length, and the share of the squared strain error those edges
 carry; and one step from the true state at several steps of the load path (before the contact and
 after it): the RMS over normal nodes of the true step, of the model's step and of its error, the
 strain error of the state it steps to, and how much the true strains change in that step. A
