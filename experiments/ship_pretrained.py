@@ -128,6 +128,10 @@ def main():
         raise SystemExit("--continues-command: only with --continues RUN_DIR")
     earlier, earlier_line = (earlier_training(earlier_record(args.continues, args.continues_command), summary)
                              if args.continues else (None, None))
+    if args.continues and args.continues.is_dir():
+        started = Path(summary["warm_start"]["checkpoint"]).parent
+        if started.resolve() != args.continues.resolve():
+            raise SystemExit(f"--continues {args.continues}: {args.run} was warm-started from {started}, not from this run folder")
     try:
         if not TrajectoryStore(args.fresh).split_entries(args.split):
             raise SystemExit(f"{args.fresh}: split '{args.split}' holds no trajectories")

@@ -164,7 +164,9 @@ SHIPPING_REFUSALS = {"no run": "summary.json: missing", "no split": "no split 'n
                      "not warm-started": "has no warm_start (was it trained with --init?)",
                      "earlier run without command": "a run folder needs --continues-command",
                      "earlier run unfinished": "earlier/summary.json: missing",
-                     "command without earlier run": "--continues-command: only with --continues RUN_DIR"}
+                     "command without earlier run": "--continues-command: only with --continues RUN_DIR",
+                     "another earlier run": "was warm-started from",
+                     "record with command": "only with a run folder"}
 
 
 @pytest.mark.parametrize("case", SHIPPING_REFUSALS)
@@ -178,7 +180,8 @@ def test_shipping_refuses_before_writing_anything(tmp_path, plates3d, case):
     run_dir, earlier = tmp_path / "run", tmp_path / "earlier"
     if case != "no run":  # only the files' presence is checked before the data
         run_dir.mkdir()
-        warm = {} if case == "not warm-started" else {"warm_start": {"checkpoint": str(earlier / "best.pt"), "step": 5}}
+        start = tmp_path / ("elsewhere" if case == "another earlier run" else "earlier") / "best.pt"
+        warm = {} if case == "not warm-started" else {"warm_start": {"checkpoint": str(start), "step": 5}}
         (run_dir / "summary.json").write_text(json.dumps(warm))
         (run_dir / "best.pt").write_bytes(b"")
     earlier.mkdir()
@@ -187,7 +190,9 @@ def test_shipping_refuses_before_writing_anything(tmp_path, plates3d, case):
     extra = {"not warm-started": ["--continues", str(earlier), "--continues-command", "t"],
              "earlier run without command": ["--continues", str(earlier)],
              "earlier run unfinished": ["--continues", str(earlier), "--continues-command", "t"],
-             "command without earlier run": ["--continues-command", "t"]}.get(case, [])
+             "command without earlier run": ["--continues-command", "t"],
+             "another earlier run": ["--continues", str(earlier), "--continues-command", "t"],
+             "record with command": ["--continues", str(earlier / "summary.json"), "--continues-command", "t"]}.get(case, [])
     before = sorted(p.name for p in PRETRAINED_DIR.iterdir())
     script = Path(__file__).parents[1] / "experiments" / "ship_pretrained.py"
     r = subprocess.run([sys.executable, str(script), "refused", str(run_dir), "--data-command", "x",
