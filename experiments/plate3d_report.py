@@ -121,8 +121,8 @@ def breakdown_lines() -> list[str]:
     d = json.loads(path.read_text())
     f, axes = d["after_first_step_mean_over_plates"], d["edges_along_axis"]
     by_axis = "; ".join(f"{axis}: strain error {a['strain_error_rms']:.2g} against true strains {a['true_strain_rms']:.2g}, "
-                        + (f"median rest length {a['rest_length_median']:.2g}, " if "rest_length_median" in a else "")
-                        + f"{a['share_of_squared_strain_error']:.0%} of the squared strain error" for axis, a in axes.items())
+                        f"median rest length {a['rest_length_median']:.2g}, "
+                        f"{a['share_of_squared_strain_error']:.0%} of the squared strain error" for axis, a in axes.items())
     split = "validation" if d["split"] == "valid" else d["split"]
     return [f"- the shipped `plate3d` on {d['plates']} {split} plates "
             f"(`python experiments/strain_breakdown.py plate3d --data data/plate3d_v2 --plates {d['plates']}`): after its "
@@ -130,14 +130,11 @@ def breakdown_lines() -> list[str]:
             f"rough part (each node's error minus its mesh neighbours' mean) {f['rough_rms']:.2g}; strain error "
             f"{f['strain_error_rms']:.2g}, {f['strain_error_rms_without_rough_part']:.2g} with the rough part taken out. "
             f"Over the rollout, edges mostly along x (the plate's length), y, z (its thickness): {by_axis}"
-            + one_step_sentence(d.get("one_step_from_true_state_mean_over_plates"))]
+            + one_step_sentence(d["one_step_from_true_state_mean_over_plates"])]
 
 
-def one_step_sentence(steps: dict | None) -> str:
-    """The breakdown's one step from the true state at several load steps, as a sentence ('' if the
-    record predates it)."""
-    if not steps:
-        return ""
+def one_step_sentence(steps: dict) -> str:
+    """The breakdown's one step from the true state at several load steps, as a sentence."""
     at = "; ".join(f"step {t}: true step {v['true_step_rms']:.2g}, the model's {v['model_step_rms']:.2g}, its error "
                    f"{v['step_error_rms']:.2g}, strain error {v['strain_error_rms']:.2g} against a true strain change of "
                    f"{v['true_strain_change_rms']:.2g}" for t, v in steps.items())

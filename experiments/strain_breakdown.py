@@ -73,12 +73,13 @@ def main():
         smooth = truth[1] + error - rough  # the first step with its rough part taken out
         smooth_error = edge_strains(smooth[None], rest, edges) - true[:1]
         first["strain_error_rms_without_rough_part"].append(float(np.sqrt(np.mean(smooth_error ** 2))))
-        along = np.abs(rest[edges[0]] - rest[edges[1]]).argmax(axis=1)
+        rest_vectors = rest[edges[0]] - rest[edges[1]]
+        along, rest_lengths = np.abs(rest_vectors).argmax(axis=1), np.linalg.norm(rest_vectors, axis=1)
         for i, axis in enumerate("xyz"):
             squares[axis]["error"] += float((strain_error[:, along == i] ** 2).sum())
             squares[axis]["true"] += float((true[:, along == i] ** 2).sum())
             squares[axis]["edges"] += int((along == i).sum()) * len(true)
-            squares[axis]["lengths"].append(np.linalg.norm(rest[edges[0]] - rest[edges[1]], axis=1)[along == i])
+            squares[axis]["lengths"].append(rest_lengths[along == i])
         builder, strains = GraphBuilder([ds.static_graph(k)]), edge_strains(truth, rest, edges)
         for t in (t for t in ONE_STEP_AT if t + 1 < len(truth)):
             previous = torch.from_numpy(truth[t - 1 if t else 0]) if sim.history else None
