@@ -58,7 +58,10 @@ description: >
   step (a true step changes the strains by 0.0001), and across the rows the strain error after the first step
   falls with the share of the noise the target undoes (30%: 0.003; 100%: 0.005-0.006), so a target whose noise
   to undo is smaller, undone in full, may give the step that precision without the 30% row's weak pull back
-  towards the true states.
+  towards the true states. Then pushforward on top of the lookahead (train.pushforward=1 from step 500, Brandstetter et
+  al. 2022): each training input is the model's own step, without gradient, from the noisy true state before it, and
+  the target is the true next state, so the model learns to undo the rough errors its own steps leave, which white
+  input noise does not look like (the 2D study found no gain, but its rollouts drifted smoothly rather than roughening).
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -115,3 +118,5 @@ grid:
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, train.edge_loss=1.0, train.edge_loss_per_length=true]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise8e4_lookahead,
      overrides: [data.noise_std=0.0008, model.edge_lookahead=true]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_pushforward,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true, train.pushforward=1, train.pushforward_after=500]}
