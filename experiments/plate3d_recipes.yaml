@@ -61,7 +61,8 @@ description: >
   towards the true states. Then pushforward on top of the lookahead (train.pushforward=1 from step 500, Brandstetter et
   al. 2022): each training input is the model's own step, without gradient, from the noisy true state before it, and
   the target is the true next state, so the model learns to undo the rough errors its own steps leave, which white
-  input noise does not look like (the 2D study found no gain, but its rollouts drifted smoothly rather than roughening).
+  input noise does not look like (the 2D study found no gain, but its rollouts drifted smoothly rather than roughening); its strain error is above both seeds of the
+  lookahead's and its 45 minutes held 40% fewer steps, so no second seed.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
