@@ -1,11 +1,11 @@
 """The 3D recipe study in words and numbers, read from its run records
 (``results/plate3d_recipes/runs/*.json``) and the rollout / one-step diagnostics of its runs
 (``results/plate3d_recipes/diagnostics/``, written by ``experiments/rollout_diagnostic.py``,
-``experiments/one_step_error.py`` and ``experiments/strain_breakdown.py``): per row the validation RMSE beside the trivial predictors, the
+``experiments/one_step_error.py``, ``experiments/strain_breakdown.py`` and ``experiments/ensemble_step.py``): per row the validation RMSE beside the trivial predictors, the
 mesh-edge strain error beside the true strains, steps and wall time (and their sum over the finished runs); per
 2-hour candidate for the shipped model its validation curve; per diagnosed run how large
 its steps are against the true ones, from the true state and in its own rollout; the shipped
-model's strain error against rollout step and where it sits. Rewrites the block
+model's strain error against rollout step and where it sits; what averaging models' steps leaves. Rewrites the block
 between ``<!-- plate3d:start -->`` and ``<!-- plate3d:end -->`` of docs/accuracy.md.
 
 Usage: python experiments/plate3d_report.py [--print]"""
@@ -158,6 +158,23 @@ def first_step_line(runs: list[dict]) -> list[str]:
             f"seed by seed where the record holds the per-step series, lowest first: {'; '.join(parts)}"]
 
 
+def ensemble_line() -> list[str]:
+    """Whether averaging models' steps makes one step more precise (``diagnostics/ensemble_step_plate3d.json``,
+    the output of ``experiments/ensemble_step.py``): per load step each model's strain error after one step
+    from the true state, the ensemble's, and the shared part that no ensemble averages away."""
+    path = OUT / "diagnostics" / "ensemble_step_plate3d.json"
+    if not path.exists():
+        return []
+    d = json.loads(path.read_text())
+    at = "; ".join(f"step {t}: each {', '.join(f'{e:.2g}' for e in v['strain_error_rms_each'])}, the mean of their steps "
+                   f"{v['strain_error_rms_ensemble']:.2g}, shared part {v['shared_part_rms']:.2g}"
+                   for t, v in d["one_step_from_true_state"].items())
+    split = "validation" if d["split"] == "valid" else d["split"]
+    return [f"- {len(d['runs'])} models averaged (`python experiments/ensemble_step.py {' '.join(d['runs'])} "
+            f"--data data/plate3d_v2 --plates {d['plates']}`, {d['plates']} {split} plates): strain error after one step "
+            f"from the true state (RMS over the plates' edges), at {at}"]
+
+
 def ratios(summary: dict) -> str:
     """An evaluation summary's rollout RMSE over both trivial predictors' and strain error over the true strains."""
     return (f"{summary['rmse_vs_follow']['mean']:.3g}× rigid follow, {summary['rmse_vs_rest']['mean']:.3g}× rest, "
@@ -201,8 +218,8 @@ def block() -> list[str]:
                    "(`results/plate3d_recipes/candidates/`; validation during training on 10 plates, so the "
                    "numbers compare among these lines, not with the rows above):"] + candidate_lines(candidates)
             + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`, "
-                   "`experiments/strain_breakdown.py`):"]
-            + diagnostic_lines() + strain_lines() + breakdown_lines() + first_step_line(runs)
+                   "`experiments/strain_breakdown.py`, `experiments/ensemble_step.py`):"]
+            + diagnostic_lines() + strain_lines() + breakdown_lines() + first_step_line(runs) + ensemble_line()
             + ["", f"Compute of the finished rows: {sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over "
                f"{len(runs)} runs (`wall_time_s` of the run records, scoring included); the 2-hour candidates: "
                f"{sum(c['summary']['wall_time_s'] for c in candidates) / 3600:.1f} core-hours of training over "

@@ -1,0 +1,79 @@
+"""Whether averaging several 3D models' steps makes a single step more precise, and how much of a
+step's strain error the models share. For the first plates of a split (validation by default), one
+step from the true state at several load steps: the mesh-edge strain error (RMS over the edges of
+all the plates) of the state each model steps to alone, and of the state the mean of all their
+steps (an ensemble) steps to. If each
+model's error is a part all of them share plus a part of its own, independent between models, an
+ensemble of K shrinks only the own parts (their mean square by 1/K), so the two measurements give
+the RMS of the shared part: what no number of independently trained models averages away.
+Prints JSON.
+
+Usage: python experiments/ensemble_step.py RUN RUN [RUN ...] --data data/plate3d_v2 [--split valid] [--plates 10]"""
+import argparse
+import json
+
+import numpy as np
+import torch
+
+from sgunet.graph.builder import GraphBuilder
+from sgunet.simulate.dataset import dataset_for
+from sgunet.simulate.evaluate import load_run
+from sgunet.simulate.metrics import edge_strains
+from sgunet.simulate.rollout import learned_step, scored_edges
+
+LOAD_STEPS = (0, 10, 30, 60, 90)  # before the contact (0) and along the load path
+
+
+def shared_rms(single_ms: float, ensemble_ms: float, k: int) -> float:
+    """RMS of the shared part of the models' errors from the mean square of one model's error
+    (``single_ms``, averaged over the models) and of the ``k``-model ensemble's (``ensemble_ms``):
+    single = a + b, ensemble = a + b / k, so a = (k * ensemble - single) / (k - 1)."""
+    return float(np.sqrt(max((k * ensemble_ms - single_ms) / (k - 1), 0.0)))
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("runs", nargs="+")
+    p.add_argument("--data", required=True)
+    p.add_argument("--split", default="valid")
+    p.add_argument("--plates", type=int, default=10)
+    args = p.parse_args()
+    if len(args.runs) < 2:
+        p.error("an ensemble needs at least two runs")
+    torch.set_num_threads(1)
+    sims = [load_run(run, "best", device="cpu") for run in args.runs]
+    if any(sim.history for sim, _ in sims):
+        p.error("models with model.history need the previous state; compare models without it")
+    ds = dataset_for(sims[0][1], args.data, args.split)
+    members = [lambda batch, sim=sim: sim.predict_delta(batch) for sim, _ in sims]
+    ensemble = lambda batch: sum(f(batch) for f in members) / len(members)  # noqa: E731
+    squares = {t: {"single": np.zeros(len(sims)), "ensemble": 0.0, "plates": 0} for t in LOAD_STEPS}
+    for k in range(min(args.plates, len(ds.items))):
+        truth = ds.trajectory(k)["world_pos"].astype(float)
+        rest, edges = ds.trajectory(k)["mesh_pos"].astype(float), scored_edges(ds.topology(k))
+        builder = GraphBuilder([ds.static_graph(k)])
+        for t in (t for t in LOAD_STEPS if t + 1 < len(truth)):
+            x, x_next = torch.from_numpy(truth[t]), torch.from_numpy(truth[t + 1])
+            true_strains = edge_strains(truth[t + 1][None], rest, edges)[0]
+
+            def mean_square(predict_delta):
+                stepped = learned_step(None, builder, x, x_next, predict_delta=predict_delta).numpy()
+                return float(np.mean((edge_strains(stepped[None], rest, edges)[0] - true_strains) ** 2))
+
+            squares[t]["single"] += [mean_square(f) for f in members]
+            squares[t]["ensemble"] += mean_square(ensemble)
+            squares[t]["plates"] += 1
+    out = {}
+    for t, s in squares.items():
+        if not s["plates"]:
+            continue
+        single, both = s["single"] / s["plates"], s["ensemble"] / s["plates"]
+        out[str(t)] = {"strain_error_rms_each": np.sqrt(single).tolist(),
+                       "strain_error_rms_ensemble": float(np.sqrt(both)),
+                       "shared_part_rms": shared_rms(float(single.mean()), both, len(sims))}
+    print(json.dumps({"runs": args.runs, "split": args.split, "plates": min(args.plates, len(ds.items)),
+                      "one_step_from_true_state": out}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
