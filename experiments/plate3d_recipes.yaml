@@ -62,7 +62,11 @@ description: >
   al. 2022): each training input is the model's own step, without gradient, from the noisy true state before it, and
   the target is the true next state, so the model learns to undo the rough errors its own steps leave, which white
   input noise does not look like (the 2D study found no gain, but its rollouts drifted smoothly rather than roughening); its strain error is above both seeds of the
-  lookahead's and its 45 minutes held 40% fewer steps, so no second seed.
+  lookahead's and its 45 minutes held 40% fewer steps, so no second seed. Then each edge's change since rest as
+  edge inputs (model.edge_strain: x_ij^t - x_ij^0 and |x_ij^t| - |x_ij^0|) on top of the lookahead: two independently
+  trained models share much of one step's strain error (experiments/ensemble_step.py), and an edge's strain is a
+  difference of two edge inputs a thousand times larger than the strain a step changes, which the network has to
+  take apart to that precision.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
@@ -121,3 +125,5 @@ grid:
      overrides: [data.noise_std=0.0008, model.edge_lookahead=true]}
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_pushforward,
      overrides: [data.noise_std=0.0015, model.edge_lookahead=true, train.pushforward=1, train.pushforward_after=500]}
+  - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [1], tag: noise15e4_lookahead_strain,
+     overrides: [data.noise_std=0.0015, model.edge_lookahead=true, model.edge_strain=true]}
