@@ -66,7 +66,8 @@ description: >
   edge inputs (model.edge_strain: x_ij^t - x_ij^0 and |x_ij^t| - |x_ij^0|) on top of the lookahead: two independently
   trained models share much of one step's strain error (experiments/ensemble_step.py), and an edge's strain is a
   difference of two edge inputs a thousand times larger than the strain a step changes, which the network has to
-  take apart to that precision.
+  take apart to that precision; its first step is a little more precise than the lookahead's and its rollouts are
+  not, so no second seed.
 command: sgunet experiment experiments/plate3d_recipes.yaml
 data: data/plate3d_v2
 generate: {scenario: deforming_plate, splits: {train: 120, valid: 20, test: 20}, seed: 31, steps: 100,
