@@ -1,7 +1,7 @@
 """Whether averaging several 3D models' steps makes a single step more precise, and how much of a
 step's strain error the models share. For the first plates of a split (validation by default), one
-step from the true state at several load steps: the mesh-edge strain error (the root of each
-plate's mean square over its edges, averaged over the plates) of the state each model steps to
+step from the true state at several load steps: the mesh-edge strain error (the root of the mean,
+over the plates, of each plate's mean square over its edges) of the state each model steps to
 alone, and of the state the mean of all their steps (an ensemble) steps to. If each
 model's error is a part all of them share plus a part of its own, independent between models, an
 ensemble of K shrinks only the own parts (their mean square by 1/K), so the two measurements give
