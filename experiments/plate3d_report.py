@@ -172,7 +172,7 @@ def ensemble_line() -> list[str]:
     split = "validation" if d["split"] == "valid" else d["split"]
     return [f"- {len(d['runs'])} models averaged (`python experiments/ensemble_step.py {' '.join(d['runs'])} "
             f"--data data/plate3d_v2 --plates {d['plates']}`, {d['plates']} {split} plates): strain error after one step "
-            f"from the true state (the root of each plate's mean square over its edges, averaged over the plates), at {at}"]
+            f"from the true state (the root of the mean, over the plates, of each plate's mean square over its edges), at {at}"]
 
 
 def ratios(summary: dict) -> str:
