@@ -19,7 +19,7 @@ from sgunet.graph.builder import GraphBuilder
 from sgunet.simulate.dataset import dataset_for
 from sgunet.simulate.evaluate import load_run
 from sgunet.simulate.metrics import edge_strains
-from sgunet.simulate.rollout import learned_step, scored_edges
+from sgunet.simulate.rollout import advanced, scored_edges
 
 LOAD_STEPS = (0, 10, 30, 60, 90)  # before the contact (0) and along the load path
 
@@ -45,8 +45,6 @@ def main():
     if any(sim.history for sim, _ in sims):
         p.error("models with model.history need the previous state; compare models without it")
     ds = dataset_for(sims[0][1], args.data, args.split)
-    members = [lambda batch, sim=sim: sim.predict_delta(batch) for sim, _ in sims]
-    ensemble = lambda batch: sum(f(batch) for f in members) / len(members)  # noqa: E731
     squares = {t: {"single": np.zeros(len(sims)), "ensemble": 0.0, "plates": 0} for t in LOAD_STEPS}
     for k in range(min(args.plates, len(ds.items))):
         truth = ds.trajectory(k)["world_pos"].astype(float)
@@ -55,13 +53,15 @@ def main():
         for t in (t for t in LOAD_STEPS if t + 1 < len(truth)):
             x, x_next = torch.from_numpy(truth[t]), torch.from_numpy(truth[t + 1])
             true_strains = edge_strains(truth[t + 1][None], rest, edges)[0]
+            batch = builder.batch(x, x_next)
+            deltas = [sim.predict_delta(batch) for sim, _ in sims]  # each model's step once; the ensemble is their mean
 
-            def mean_square(predict_delta):
-                stepped = learned_step(None, builder, x, x_next, predict_delta=predict_delta).numpy()
+            def mean_square(delta):
+                stepped = advanced(builder, x, x_next, delta).numpy()
                 return float(np.mean((edge_strains(stepped[None], rest, edges)[0] - true_strains) ** 2))
 
-            squares[t]["single"] += [mean_square(f) for f in members]
-            squares[t]["ensemble"] += mean_square(ensemble)
+            squares[t]["single"] += [mean_square(d) for d in deltas]
+            squares[t]["ensemble"] += mean_square(sum(deltas) / len(deltas))
             squares[t]["plates"] += 1
     out = {}
     for t, s in squares.items():
