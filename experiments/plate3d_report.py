@@ -82,6 +82,11 @@ def diagnostic_lines() -> list[str]:
     return lines
 
 
+def split_name(split: str) -> str:
+    """A data split as the docs name it."""
+    return "validation" if split == "valid" else split
+
+
 def rms(values: list[float]) -> float:
     return float(np.sqrt(np.mean(np.square(values))))
 
@@ -123,8 +128,7 @@ def breakdown_lines() -> list[str]:
     by_axis = "; ".join(f"{axis}: strain error {a['strain_error_rms']:.2g} against true strains {a['true_strain_rms']:.2g}, "
                         f"median rest length {a['rest_length_median']:.2g}, "
                         f"{a['share_of_squared_strain_error']:.0%} of the squared strain error" for axis, a in axes.items())
-    split = "validation" if d["split"] == "valid" else d["split"]
-    return [f"- the shipped `plate3d` on {d['plates']} {split} plates "
+    return [f"- the shipped `plate3d` on {d['plates']} {split_name(d['split'])} plates "
             f"(`python experiments/strain_breakdown.py plate3d --data data/plate3d_v2 --plates {d['plates']}`): after its "
             f"first step from the true state, position error {f['error_rms']:.2g} (RMS over normal nodes), of which the "
             f"rough part (each node's error minus its mesh neighbours' mean) {f['rough_rms']:.2g}; strain error "
@@ -169,9 +173,8 @@ def ensemble_line() -> list[str]:
     at = "; ".join(f"step {t}: each {', '.join(f'{e:.2g}' for e in v['strain_error_rms_each'])}, the mean of their steps "
                    f"{v['strain_error_rms_ensemble']:.2g}, shared part {v['shared_part_rms']:.2g}"
                    for t, v in d["one_step_from_true_state"].items())
-    split = "validation" if d["split"] == "valid" else d["split"]
     return [f"- {len(d['runs'])} models averaged (`python experiments/ensemble_step.py {' '.join(d['runs'])} "
-            f"--data data/plate3d_v2 --plates {d['plates']}`, {d['plates']} {split} plates): strain error after one step "
+            f"--data data/plate3d_v2 --plates {d['plates']}`, {d['plates']} {split_name(d['split'])} plates): strain error after one step "
             f"from the true state (the root of the mean, over the plates, of each plate's mean square over its edges), at {at}"]
 
 
