@@ -5,8 +5,9 @@ band of time; beside it the same error of repeating the true last step (x^t - x^
 a predictor that learns nothing. A rollout cannot be better than its steps: error that is a large
 fraction of every step adds up over the trajectory. Prints JSON.
 
-Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d] [--split valid|train] [--checkpoint best|last]"""
+Usage: python experiments/one_step_error.py RUN [--data data/accuracy2d] [--split valid|train|trained] [--checkpoint best|last]"""
 import json
+from pathlib import Path
 
 import numpy as np
 from rollout_diagnostic import validation_run  # same folder: the run and data set loading
@@ -41,7 +42,10 @@ def main():
     err, target, dist, step = map(np.concatenate, (err, target, dist, step))
     everything = np.ones(len(err), bool)
     repeat_err, repeat_target = np.concatenate(repeat_err), np.concatenate(repeat_target)
-    out = {"run": args.run, "split": args.split, "trajectories": min(10, len(ds.items)), "relative_one_step_error": relative(err, target, everything),
+    summary = Path(args.run) / "summary.json"
+    out = {"run": args.run, "split": args.split, "trajectories": min(10, len(ds.items)),
+           "run_steps": json.loads(summary.read_text())["steps"] if summary.exists() else None,
+           "relative_one_step_error": relative(err, target, everything),
            "repeat_last_step_relative_error": relative(repeat_err, repeat_target, np.ones(len(repeat_err), bool)),
            "by_distance_to_obstacle": [{"band": [lo, hi if np.isfinite(hi) else None], "nodes": int(((dist >= lo) & (dist < hi)).sum()),
                                         "relative_error": relative(err, target, (dist >= lo) & (dist < hi))} for lo, hi in BANDS],

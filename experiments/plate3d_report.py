@@ -1,11 +1,13 @@
 """The 3D recipe study in words and numbers, read from its run records
 (``results/plate3d_recipes/runs/*.json``) and the rollout / one-step diagnostics of its runs
 (``results/plate3d_recipes/diagnostics/``, written by ``experiments/rollout_diagnostic.py``,
-``experiments/one_step_error.py``, ``experiments/strain_breakdown.py`` and ``experiments/ensemble_step.py``): per row the validation RMSE beside the trivial predictors, the
+``experiments/one_step_error.py``, ``experiments/strain_breakdown.py``, ``experiments/ensemble_step.py`` and
+``experiments/single_plate_fit.sh``): per row the validation RMSE beside the trivial predictors, the
 mesh-edge strain error beside the true strains, steps and wall time (and their sum over the finished runs); per
 2-hour candidate for the shipped model its validation curve; per diagnosed run how large
 its steps are against the true ones, from the true state and in its own rollout; the shipped
-model's strain error against rollout step and where it sits; what averaging models' steps leaves. Rewrites the block
+model's strain error against rollout step and where it sits; what averaging models' steps leaves; how well the
+recipe fits the one-step map. Rewrites the block
 between ``<!-- plate3d:start -->`` and ``<!-- plate3d:end -->`` of docs/accuracy.md.
 
 Usage: python experiments/plate3d_report.py [--print]"""
@@ -178,6 +180,26 @@ def ensemble_line() -> list[str]:
             f"from the true state (the root of the mean, over the plates, of each plate's mean square over its edges), at {at}"]
 
 
+def fit_line() -> list[str]:
+    """Whether the recipe can fit the one-step map (``diagnostics/one_step_fit_*.json``, written by
+    ``experiments/single_plate_fit.sh``): the shipped model's relative one-step error from the true state on
+    plates it trained on and on validation plates, and that of the recipe trained on a single plate, on it."""
+    fit = {p.stem.removeprefix("one_step_fit_"): json.loads(p.read_text())
+           for p in sorted((OUT / "diagnostics").glob("one_step_fit_*.json"))}
+    if not {"plate3d_trained", "plate3d_valid", "noise", "clean"} <= fit.keys():
+        return []
+    shipped, valid = fit["plate3d_trained"], fit["plate3d_valid"]
+    single = "; ".join(f"{label}: {fit[name]['relative_one_step_error']:.2g} after {fit[name]['run_steps']} steps"
+                       for name, label in (("noise", "with the recipe's input noise"), ("clean", "without input noise")))
+    return [f"- how well the recipe fits the one-step map (`bash experiments/single_plate_fit.sh`; relative error of one "
+            f"step from the true state, every third load step, repeating the true last step beside it): the shipped "
+            f"`plate3d` on {shipped['trajectories']} of its training plates {shipped['relative_one_step_error']:.2g} "
+            f"(repeating: {shipped['repeat_last_step_relative_error']:.2g}), on {valid['trajectories']} validation plates "
+            f"{valid['relative_one_step_error']:.2g} (repeating: {valid['repeat_last_step_relative_error']:.2g}); the recipe "
+            f"trained on a single training plate, on that plate ({single}; repeating: "
+            f"{fit['clean']['repeat_last_step_relative_error']:.2g})"]
+
+
 def ratios(summary: dict) -> str:
     """An evaluation summary's rollout RMSE over both trivial predictors' and strain error over the true strains."""
     return (f"{summary['rmse_vs_follow']['mean']:.3g}× rigid follow, {summary['rmse_vs_rest']['mean']:.3g}× rest, "
@@ -221,8 +243,8 @@ def block() -> list[str]:
                    "(`results/plate3d_recipes/candidates/`; validation during training on 10 plates, so the "
                    "numbers compare among these lines, not with the rows above):"] + candidate_lines(candidates)
             + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`, "
-                   "`experiments/strain_breakdown.py`, `experiments/ensemble_step.py`):"]
-            + diagnostic_lines() + strain_lines() + breakdown_lines() + first_step_line(runs) + ensemble_line()
+                   "`experiments/strain_breakdown.py`, `experiments/ensemble_step.py`, `experiments/single_plate_fit.sh`):"]
+            + diagnostic_lines() + strain_lines() + breakdown_lines() + first_step_line(runs) + ensemble_line() + fit_line()
             + ["", f"Compute of the finished rows: {sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over "
                f"{len(runs)} runs (`wall_time_s` of the run records, scoring included); the 2-hour candidates: "
                f"{sum(c['summary']['wall_time_s'] for c in candidates) / 3600:.1f} core-hours of training over "

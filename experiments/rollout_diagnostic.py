@@ -31,11 +31,15 @@ def validation_run():
     p = argparse.ArgumentParser()
     p.add_argument("run")
     p.add_argument("--data", default="data/accuracy2d")
-    p.add_argument("--split", default="valid", help="the plates to use (train: is it under- or overfitting?)")
+    p.add_argument("--split", default="valid", help="the plates to use (train: is it under- or overfitting?; "
+                   "trained: the run's own training plates, as its summary lists them)")
     p.add_argument("--checkpoint", default="best", choices=["best", "last"])
     args = p.parse_args()
     torch.set_num_threads(1)
     sim, cfg = load_run(Path(args.run), args.checkpoint, device="cpu")
+    if args.split == "trained":
+        items = json.loads((Path(args.run) / "summary.json").read_text())["train_items"]
+        return args, sim, dataset_for(cfg, args.data, "train", items=items)
     return args, sim, dataset_for(cfg, args.data, args.split)
 
 
