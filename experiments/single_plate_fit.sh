@@ -14,13 +14,16 @@ out=results/plate3d_recipes/diagnostics
 recipe="sgunet_deforming_plate --data data/plate3d_v2 --steps 600 --fraction 120 --seed 1 train.batch_size=2
   train.valid_every=100000 train.valid_trajectories=1 train.checkpoint_every=250 train.log_every=50 train.lr=1.0e-3
   train.lr_final=1.0e-5 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false model.edge_lookahead=true"
+one_step() {  # name, run, split, checkpoint: the JSON lands whole or not at all
+  tmp=$(mktemp)
+  python experiments/one_step_error.py "$2" --data data/plate3d_v2 --split "$3" --checkpoint "$4" > "$tmp"
+  mv "$tmp" "$out/one_step_fit_$1.json"
+}
 for noise in 0.0015 0; do
   name=noise; [ $noise = 0 ] && name=clean
   [ -f runs/single_plate_$name/summary.json ] || sgunet train $recipe --out runs/single_plate_$name data.noise_std=$noise --resume
-  python experiments/one_step_error.py runs/single_plate_$name --data data/plate3d_v2 --split trained --checkpoint last > $out/one_step_fit_$name.json.part
-  mv $out/one_step_fit_$name.json.part $out/one_step_fit_$name.json
+  one_step $name runs/single_plate_$name trained last
 done
-for split in trained valid; do  # the shipped model's training run (runs/plate3d_long of experiments/run_all.sh)
-  python experiments/one_step_error.py runs/plate3d_long --data data/plate3d_v2 --split $split > $out/one_step_fit_plate3d_$split.json.part
-  mv $out/one_step_fit_plate3d_$split.json.part $out/one_step_fit_plate3d_$split.json
-done
+# the shipped model's training run (runs/plate3d_long of experiments/run_all.sh)
+one_step plate3d_trained runs/plate3d_long trained best
+one_step plate3d_valid runs/plate3d_long valid best
