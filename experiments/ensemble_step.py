@@ -47,8 +47,9 @@ def main():
     ds = dataset_for(sims[0][1], args.data, args.split)
     squares = {t: {"single": np.zeros(len(sims)), "ensemble": 0.0, "plates": 0} for t in LOAD_STEPS}
     for k in range(min(args.plates, len(ds.items))):
-        truth = ds.trajectory(k)["world_pos"].astype(float)
-        rest, edges = ds.trajectory(k)["mesh_pos"].astype(float), scored_edges(ds.topology(k))
+        traj = ds.trajectory(k)
+        truth, rest = traj["world_pos"].astype(float), traj["mesh_pos"].astype(float)
+        edges = scored_edges(ds.topology(k))
         builder = GraphBuilder([ds.static_graph(k)])
         for t in (t for t in LOAD_STEPS if t + 1 < len(truth)):
             x, x_next = torch.from_numpy(truth[t]), torch.from_numpy(truth[t + 1])
