@@ -48,6 +48,16 @@ def machine() -> str:
     return f"{cpu}, PyTorch {torch.__version__}"
 
 
+def cpu_threads(summary: dict) -> int:
+    """The CPU threads a training ran with (summaries older than the count ran on one); a GPU
+    training counts as one core."""
+    return summary.get("cpu_threads", 1) if summary["device"] == "cpu" else 1
+
+
+def threads_note(summary: dict) -> str:
+    return f" with {cpu_threads(summary)} threads" if cpu_threads(summary) > 1 else ""
+
+
 def scores_line(summary: dict, key: str) -> str:
     return f"{shown(summary[key]['mean'], '.4g')} ± {shown(summary[key]['std'], '.2g')}"
 
@@ -157,7 +167,7 @@ def main():
         os.replace(staged, out)
     s = fresh["summary"]
     params = parameter_count(build_model(cfg.model))
-    core_hours = (summary["wall_time_s"] + (earlier["wall_time_s"] if earlier else 0)) / 3600
+    core_hours = (summary["wall_time_s"] * cpu_threads(summary) + (earlier["wall_time_s"] if earlier else 0)) / 3600
     steps = f"{earlier['checkpoint_step']:,} + {summary['steps']:,}" if earlier else f"{summary['steps']:,}"
     lead = args.what.rstrip(": ")  # "WHAT: MODEL (CONFIG), ..." whether or not WHAT ends with its colon
     transfer = summary.get("transfer")
@@ -175,7 +185,8 @@ def main():
             *([earlier_line] if earlier else []),
             f"- training: `{args.train_command}`: {summary['steps']:,} steps at batch {cfg.train.batch_size}, seed "
             f"{summary['seed']}, lr {cfg.train.lr} -> {cfg.train.final_lr} ({cfg.train.lr_schedule}), stopped by "
-            f"{summary['stopped_by']}, {summary['wall_time_s'] / 60:.0f} min of wall time on {summary['device']} in "
+            f"{summary['stopped_by']}, {summary['wall_time_s'] / 60:.0f} min of wall time on {summary['device']}"
+            f"{threads_note(summary)} in "
             f"{summary['precision_ran']} ({machine()})",
             f"- checkpoint: the best validation step, {state['step']:,} (validation rollout RMSE "
             f"{state['best_valid']:.4g}); {size_mb:.1f} MB", "",

@@ -101,9 +101,14 @@ def over_limit(runs, fractions, limit, key, what):
         print(f"- Cells above {limit}× {what}: " + ("; ".join(over) if over else "none") + ".")
 
 
+def core_hours(run: dict) -> float:
+    """A run's core-hours: its wall time × its threads (records older than the count ran on one)."""
+    return run.get("core_hours", run["wall_time_s"] / 3600)
+
+
 def cost(runs) -> str:
-    """Core-hours of a grid's runs: training, validation and scoring (one core per run)."""
-    return f"{sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over {len(runs)} runs"
+    """Core-hours of a grid's runs: training, validation and scoring."""
+    return f"{sum(core_hours(r) for r in runs):.1f} core-hours over {len(runs)} runs"
 
 
 def improvements(runs, paper, fractions):
@@ -214,7 +219,7 @@ def pretrain_section(pre):
     for r in pre:
         s = r["scores"]
         line = (f"- pre-trained {r['model']}: {r['steps']} steps ({r.get('stopped_by', 'steps')}), "
-                f"{r['wall_time_s'] / 3600:.1f} core-hours")
+                f"{core_hours(r):.1f} core-hours")
         for split in ("train", "valid", "test"):
             if split in s:
                 v = s[split]

@@ -296,7 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
     _evaluation_parsers(sub)
     s = sub.add_parser("experiment", help="run (or resume) an experiment grid and write its table")
     s.add_argument("spec", help="experiment YAML (experiments/*.yaml)")
-    s.add_argument("--jobs", type=int, default=2, help="runs at a time, one CPU thread each")
+    s.add_argument("--jobs", type=int, default=2, help="runs at a time, each on its grid row's CPU threads (one unless the row says threads: N)")
     s.add_argument("--only", help="run only the runs whose id contains this text")
     s.add_argument("--summary-only", action="store_true", help="only rebuild the table and plots")
     _engine(s)

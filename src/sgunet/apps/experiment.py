@@ -32,7 +32,7 @@ METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "
 SPEC_KEYS = {"name", "description", "command", "data", "generate", "out", "runs_dir", "reshuffle", "steps", "overrides",
              "evaluate", "evaluate_limit", "evaluate_batch", "metric", "models", "pretrained", "pictures", "grid",
              "include", "l2sp"}
-GRID_KEYS = {"models", "methods", "fractions", "seeds", "overrides", "tag", "l2sp"}
+GRID_KEYS = {"models", "methods", "fractions", "seeds", "overrides", "tag", "l2sp", "threads"}
 PICTURE_KEYS = {"model", "seed", "tags", "fractions"}
 
 
@@ -66,7 +66,8 @@ def picture_entries(spec: dict) -> list[dict]:
 
 
 def run_list(spec: dict) -> list[dict]:
-    """Every run of the grid(s): {id, model, method, fraction, seed, l2sp, overrides}."""
+    """Every run of the grid(s): {id, model, method, fraction, seed, l2sp, overrides, tag, threads}; a
+    row's ``threads`` (default 1) are the CPU threads each of its runs trains and scores with."""
     runs = []
     for grid in spec["grid"]:
         for model, method, fraction, seed in itertools.product(grid["models"], grid["methods"], grid["fractions"],
@@ -76,7 +77,7 @@ def run_list(spec: dict) -> list[dict]:
             run_id = f"{model}_{method}_f{fraction}_s{seed}{('_' + tag) if tag else ''}"
             runs.append({"id": run_id, "model": model, "method": method, "fraction": int(fraction),
                          "seed": int(seed), "l2sp": float(l2sp), "overrides": list(grid.get("overrides", [])),
-                         "tag": tag})
+                         "tag": tag, "threads": int(grid.get("threads", 1))})
     return runs
 
 
@@ -125,7 +126,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     from ..train.loop import train
     from ..train.runlog import logged_losses
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(run["threads"])
     cfg = run_config(spec, run)
     splits = experiment_splits(spec, run["seed"])
     prepare = None
@@ -140,11 +141,12 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
                            device=device or "auto", batch=spec.get("evaluate_batch", 1))
         scores[split] = {**res["summary"], **{key: res[key] for key in PER_STEP_KEYS}}
-    # wall time: training and validation across every resume, plus this scoring
+    # wall time: training and validation across every resume, plus this scoring; core_hours counts the threads
+    wall = summary["wall_time_s"] + time.perf_counter() - t0
     return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
             "steps_budget": spec["steps"], "stopped_by": summary["stopped_by"],
             "train_trajectories": summary["train_trajectories"],
-            "wall_time_s": summary["wall_time_s"] + time.perf_counter() - t0,
+            "wall_time_s": wall, "core_hours": wall * run["threads"] / 3600,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
             "loss_curve": logged_losses(run_dir / "log.csv"), "data": str(spec["data"])}
 
@@ -330,19 +332,22 @@ def _curve_pictures(name: str, results: list[dict], keys: list, fraction: int, o
 
     curves, by_wall = {}, {}
     for model, method, tag in keys:
-        hs = [r["history"] for r in results
-              if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, fraction)]
-        if hs:
+        cell = [r for r in results
+                if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, fraction)]
+        if cell:
+            hs = [r["history"] for r in cell]
             label, longest = f"{model} {method}{' ' + tag if tag else ''}", max(hs, key=len)
             mean = lambda key, i: float(np.mean([h[i][key] for h in hs if len(h) > i]))  # noqa: E731
             curves[label] = [(e["step"], mean("valid_rmse", i)) for i, e in enumerate(longest)]
             if all("wall_s" in e for h in hs for e in h):  # records older than wall-time logging lack it
-                by_wall[label] = [(mean("wall_s", i) / 3600, mean("valid_rmse", i)) for i in range(len(longest))]
+                core_h = lambda i: float(np.mean([r["history"][i]["wall_s"] * r.get("threads", 1) / 3600  # noqa: E731
+                                                  for r in cell if len(r["history"]) > i]))
+                by_wall[label] = [(core_h(i), mean("valid_rmse", i)) for i in range(len(longest))]
     data = "all" if fraction == 1 else f"1/{fraction}"
     picture = validation_curves(curves, out / f"curves_f{fraction}.png", title=f"{name}: validation RMSE, {data} data")
     line = f"![validation curves, fraction 1/{fraction}]({picture.name})"
     if by_wall:
-        wall = validation_curves(by_wall, out / f"curves_f{fraction}_wall.png", xlabel="wall time (hours of one core)",
+        wall = validation_curves(by_wall, out / f"curves_f{fraction}_wall.png", xlabel="core-hours (wall time × threads)",
                                  title=f"{name}: validation RMSE against wall time, {data} data")
         line += f" ![against wall time]({wall.name})"
     return ["", line]

@@ -253,7 +253,8 @@ def train(cfg: RunConfig | dict, data_dir: str | Path, out_dir: str | Path, step
                "train_trajectories": len(train_set.items), "valid_trajectories": len(valid_set.items),
                "train_items": train_set.items, "valid_items": valid_set.items,
                "wall_time_s": run.clock.elapsed(), "best_valid_rmse": run.best, "history": run.history,
-               "world_size": world, "device": str(device_), "precision_ran": ran_in}
+               "world_size": world, "device": str(device_), "precision_ran": ran_in,
+               "cpu_threads": torch.get_num_threads()}
     if world > 1:
         summary["ddp_replicas_identical"] = replicas_identical(run.simulator)
     if run.report is not None:
