@@ -1,7 +1,7 @@
 """The engine summary of docs/performance.md, made from the committed benchmark JSONs (never typed): the learned
 rollout against our FEA with the bound that FLOPs and the machine's matrix-product rate set, the
 training step against the first version's, DFS pooling against SciPy, what keeping freed host
-memory saves a large rollout after a small one. Rewrites the block between
+memory saves a large rollout after a small one, training speed against CPU threads. Rewrites the block between
 ``<!-- engine:start -->`` and ``<!-- engine:end -->`` of docs/performance.md.
 
 Usage: python benchmarks/readme_summary.py"""
@@ -131,6 +131,16 @@ def no_native_bf16_lines(train_path: Path, rollout_path: Path) -> list[str]:
                   f"{max(b for vals in compiled.values() for _, b in vals):.2f}× the FEA at these sizes on one core."]
 
 
+def threads_lines(bench: dict) -> list[str]:
+    rows = "; ".join(f"{r['config']} (batch {r['batch_size']}, {r['mesh_nodes']:,} mesh nodes in the batch): "
+                     + ", ".join(f"{n} threads {x:.2f}×" for n, x in r["speedup_over_1_thread"].items() if n != "1")
+                     for r in bench["rows"])
+    return ["", f"Training steps/s against CPU threads on this 2-core AVX2 machine (`results/bench_threads_avx2.json`, "
+                f"fp32, ABCD-mini samples of `{bench['data']}`, interleaved in the same run), over one thread: {rows}. "
+                "Two runs on one thread each therefore do more work than one run on two, which is why the experiment "
+                "grids run one thread per run (a grid row's `threads` can say otherwise)."]
+
+
 def main() -> None:
     lines = (rollout_lines(json.loads((RESULTS / "bench_rollout_vs_fea.json").read_text()))
              + train_lines(json.loads((RESULTS / "bench_train_step.json").read_text()))
@@ -139,6 +149,8 @@ def main() -> None:
     train_avx2, rollout_avx2 = RESULTS / "bench_train_step_avx2.json", RESULTS / "bench_rollout_vs_fea_avx2.json"
     if train_avx2.exists() and rollout_avx2.exists():
         lines += no_native_bf16_lines(train_avx2, rollout_avx2)
+    if (RESULTS / "bench_threads_avx2.json").exists():
+        lines += threads_lines(json.loads((RESULTS / "bench_threads_avx2.json").read_text()))
     readme = Path("docs/performance.md")
     head, rest = readme.read_text().split("<!-- engine:start -->")
     _, tail = rest.split("<!-- engine:end -->")
