@@ -230,10 +230,21 @@ def pretrain_section(pre):
         print(line + " (paper, 1M steps: train / valid SguNet 4.20e-4 / 4.27e-4, MGN 8.32e-4 / 5.80e-4)")
 
 
+def generation_line(path: Path) -> str:
+    g = json.loads(path.read_text())
+    v, w = g["vertices_per_trajectory"], g["written"]
+    return (f"- data ({path}): {sum(w.values()):,} pair simulations ({w['train']} / {w['valid']} / {w['test']}) from "
+            f"{g['base_geometries_used']} base geometries, {v['mean']:,.0f} vertices per pair ({v['min']:,}–{v['max']:,}); "
+            f"{g['replaced_failed_seeds']} failed seeds replaced, {g['rejected_discontinuous']} rejected by the continuity "
+            f"rule; FEA {g['fea_core_hours']:.1f} core-hours")
+
+
 def main():
     pre = load("pretrain")
     if pre:
         print(f"**Pre-training on ABCD-mini** ({ROOT / 'pretrain' / 'table.md'})\n")
+        if (ROOT / "pretrain" / "generation.json").exists():
+            print(generation_line(ROOT / "pretrain" / "generation.json"))
         pretrain_section(pre)
     t2 = grid_section("table2", "Table 2, 2D deformable plate", PAPER_T2, (1, 8, 16), limit=0.30)
     t3 = grid_section("table3", "Table 3, 3D deforming plate", PAPER_T3, (1, 4, 8), limit=0.5, key="rmse_vs_follow",
