@@ -7,10 +7,11 @@ cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1
 
 # a shipped plate model: train it (unless finished; --resume goes on from last.pt if a run was stopped),
-# generate its fresh test plates (unless there), score it on them and write its card
+# generate its fresh test plates (sgunet generate completes an interrupted set and skips a finished one),
+# score it on them and write its card
 ship_plate() {  # name, run folder, training command, fresh-data command, fresh-data folder, data command, what it is
   [ -f "$2/summary.json" ] || eval "$3 --resume"
-  [ -f "$5/meta.json" ] || eval "$4"
+  eval "$4"
   python experiments/ship_pretrained.py "$1" "$2" --data-command "$6" --train-command "$3" \
     --fresh "$5" --fresh-command "$4" --what "$7"
 }
@@ -20,7 +21,7 @@ sgunet experiment experiments/pretrain.yaml --jobs 2
 # each command is written once: run with eval, and shown as is on the model cards (copy-pasteable)
 data_abcd="sgunet generate abcd --out data/abcd_v2 --num 1100 --seed 2 --options '{\"pool_size\": 200}'"  # = pretrain.yaml's generate
 fresh_abcd="sgunet generate abcd --out data/abcd_fresh --num 40 --split test --seed 7 --options '{\"pool_size\": 300}'"
-[ -f data/abcd_fresh/meta.json ] || eval "$fresh_abcd"
+eval "$fresh_abcd"  # completes an interrupted set, skips a finished one
 for model in sgunet mgn; do
   name=abcd-mini; [ $model = mgn ] && name=abcd-mini-mgn
   python experiments/ship_pretrained.py $name runs/pretrain/${model}_scratch_f1_s0 \
@@ -42,7 +43,7 @@ fresh_3d="sgunet generate deforming_plate --out data/plate3d_fresh --num 20 --sp
 data_3d="sgunet experiment experiments/plate3d_recipes.yaml (its generate section: data/plate3d_v2)"
 what_3d="A 3D plate simulator: a plate clamped at one end, bent by an actuator"
 [ -f runs/plate3d/summary.json ] || eval "$train_3d --resume"
-[ -f data/plate3d_fresh/meta.json ] || eval "$fresh_3d"
+eval "$fresh_3d"
 # then continued from that model's best checkpoint at a lower LR for 115 min more; validation prefers
 # it (docs/accuracy.md), so it is the one shipped, its card counting both trainings
 train_3d_long="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d_long --init runs/plate3d/best.pt --minutes 115 --steps 100000 --seed 2 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=3.0e-4 train.lr_final=1.0e-6 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.edge_lookahead=true"

@@ -13,6 +13,6 @@ export OMP_NUM_THREADS=1
 sizes=${GPU_CHECK_SIZES:-4800 31000}
 python3 benchmarks/rollout_vs_fea.py --sizes $sizes --cache "$prep/plates3d" --prepare
 python3 benchmarks/train_step.py --cache "$prep/train_step" --prepare
-[ -f "$prep/plate2d/meta.json" ] || python3 -m sgunet generate deformable_plate --out "$prep/plate2d" --num 40 --seed 1 >/dev/null
+python3 -m sgunet generate deformable_plate --out "$prep/plate2d" --num 40 --seed 1 >/dev/null
 [ -f "$prep/test_plates/meta.json" ] || python3 -c "import sys; sys.path.insert(0, 'tests'); from conftest import make_plate_data; make_plate_data('$prep/test_plates')"
 du -sh "$prep"
