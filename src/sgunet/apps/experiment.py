@@ -141,12 +141,14 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
                            device=device or "auto", batch=spec.get("evaluate_batch", 1))
         scores[split] = {**res["summary"], **{key: res[key] for key in PER_STEP_KEYS}}
-    # wall time: training and validation across every resume, plus this scoring; core_hours counts the threads
+    # wall time: training and validation across every resume, plus this scoring; core_hours counts the
+    # CPU threads (a run on a GPU counts one)
     wall = summary["wall_time_s"] + time.perf_counter() - t0
+    cores = run["threads"] if summary["device"] == "cpu" else 1
     return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
             "steps_budget": spec["steps"], "stopped_by": summary["stopped_by"],
             "train_trajectories": summary["train_trajectories"],
-            "wall_time_s": wall, "core_hours": wall * run["threads"] / 3600,
+            "wall_time_s": wall, "core_hours": wall * cores / 3600,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
             "loss_curve": logged_losses(run_dir / "log.csv"), "data": str(spec["data"])}
 
