@@ -141,14 +141,12 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
         res = evaluate_run(run_dir, spec["data"], split, items=items[: spec.get("evaluate_limit")],
                            device=device or "auto", batch=spec.get("evaluate_batch", 1))
         scores[split] = {**res["summary"], **{key: res[key] for key in PER_STEP_KEYS}}
-    # wall time: training and validation across every resume, plus this scoring; core_hours counts the
-    # CPU threads (a run on a GPU counts one)
+    # wall time: training and validation across every resume, plus this scoring; core_hours: × CPU threads
     wall = summary["wall_time_s"] + time.perf_counter() - t0
-    cores = run["threads"] if summary["device"] == "cpu" else 1
     return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
             "steps_budget": spec["steps"], "stopped_by": summary["stopped_by"],
-            "train_trajectories": summary["train_trajectories"],
-            "wall_time_s": wall, "core_hours": wall * cores / 3600,
+            "train_trajectories": summary["train_trajectories"], "wall_time_s": wall,
+            "core_hours": wall * (run["threads"] if summary["device"] == "cpu" else 1) / 3600,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
             "loss_curve": logged_losses(run_dir / "log.csv"), "data": str(spec["data"])}
 
@@ -334,17 +332,14 @@ def _curve_pictures(name: str, results: list[dict], keys: list, fraction: int, o
 
     curves, by_wall = {}, {}
     for model, method, tag in keys:
-        cell = [r for r in results
-                if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, fraction)]
-        if cell:
-            hs = [r["history"] for r in cell]
+        hs = [[{**e, "core_h": e["wall_s"] * r.get("threads", 1) / 3600} if "wall_s" in e else e for e in r["history"]]
+              for r in results if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, fraction)]
+        if hs:
             label, longest = f"{model} {method}{' ' + tag if tag else ''}", max(hs, key=len)
             mean = lambda key, i: float(np.mean([h[i][key] for h in hs if len(h) > i]))  # noqa: E731
             curves[label] = [(e["step"], mean("valid_rmse", i)) for i, e in enumerate(longest)]
-            if all("wall_s" in e for h in hs for e in h):  # records older than wall-time logging lack it
-                core_h = lambda i: float(np.mean([r["history"][i]["wall_s"] * r.get("threads", 1) / 3600  # noqa: E731
-                                                  for r in cell if len(r["history"]) > i]))
-                by_wall[label] = [(core_h(i), mean("valid_rmse", i)) for i in range(len(longest))]
+            if all("core_h" in e for h in hs for e in h):  # records older than wall-time logging lack it
+                by_wall[label] = [(mean("core_h", i), mean("valid_rmse", i)) for i in range(len(longest))]
     data = "all" if fraction == 1 else f"1/{fraction}"
     picture = validation_curves(curves, out / f"curves_f{fraction}.png", title=f"{name}: validation RMSE, {data} data")
     line = f"![validation curves, fraction 1/{fraction}]({picture.name})"
