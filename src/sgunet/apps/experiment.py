@@ -326,13 +326,13 @@ def summarize(spec_path: str | Path) -> Path:
 
 
 def _curve_pictures(name: str, results: list[dict], keys: list, fraction: int, out: Path) -> list[str]:
-    """Validation RMSE of each table row (mean over its seeds) against training step and against
-    wall time at one data fraction: the pictures and their Markdown lines."""
+    """Validation RMSE of each table row (mean over its seeds) against step and core-hours: pictures, Markdown."""
     from ..viz.render import validation_curves
 
     curves, by_wall = {}, {}
     for model, method, tag in keys:
-        hs = [[{**e, "core_h": e["wall_s"] * r.get("threads", 1) / 3600} if "wall_s" in e else e for e in r["history"]]
+        hs = [[{**e, "core_h": e["wall_s"] * r.get("core_hours", r["wall_time_s"] / 3600) / r["wall_time_s"]}
+               if "wall_s" in e else e for e in r["history"]]  # at the run's own core-hours per wall second
               for r in results if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, fraction)]
         if hs:
             label, longest = f"{model} {method}{' ' + tag if tag else ''}", max(hs, key=len)
