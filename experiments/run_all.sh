@@ -28,6 +28,8 @@ for model in sgunet mgn; do
     --data-command "$data_abcd" --train-command "sgunet experiment experiments/pretrain.yaml" \
     --fresh data/abcd_fresh --fresh-command "$fresh_abcd" \
     --what "Pre-trained on ABCD-mini, to fine-tune on a new part or load case" --pool 200
+  # each fresh pair's scores, for the pair-by-pair comparison of the two pre-trained models (experiments/summary.py)
+  sgunet evaluate $name --data data/abcd_fresh --batch 8 --out results/pretrain/fresh/$name.json
 done
 sgunet experiment experiments/table2.yaml --jobs 2 --only _f16_
 sgunet experiment experiments/ablations.yaml --jobs 2

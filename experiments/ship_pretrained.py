@@ -209,9 +209,7 @@ def main():
     record = {"name": args.name, "headline": headline, "run_summary": {k: summary[k] for k in (
         "steps", "wall_time_s", "stopped_by", "train_trajectories", "valid_trajectories", "best_valid_rmse", "history",
         "device", "precision_ran")}, "fresh": {"command": args.fresh_command, "split": args.split,
-        "num_trajectories": fresh["num_trajectories"], "summary": s, **{key: fresh[key] for key in PER_STEP_KEYS},
-        # each fresh trajectory's RMSE, in the split's order: two models scored on one set compare pair by pair
-        "rmse_per_trajectory": [t["rmse_all"] for t in fresh["per_trajectory"]]},
+        "num_trajectories": fresh["num_trajectories"], "summary": s, **{key: fresh[key] for key in PER_STEP_KEYS}},
         "data_command": args.data_command, "train_command": args.train_command, "machine": machine(), "size_mb": size_mb,
         **({"continued_from": earlier} if earlier else {})}
     Path("results", "shipped", f"{args.name}.json").write_text(json.dumps(record, indent=2))

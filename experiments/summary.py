@@ -189,23 +189,24 @@ def claim_lines(t2, pre):
 
 def pretrained_claim(pre):
     """Pre-trained SguNet vs pre-trained MGN: on the held-out ABCD pairs (Welch, from the records' mean
-    ± std over pairs) and, where both shipped models' records keep each fresh pair's RMSE on the same
-    fresh set, pair by pair (paired t-test: both models roll out the very same pairs)."""
+    ± std over pairs) and, pair by pair, on the fresh ABCD pairs that both shipped models rolled out
+    (``sgunet evaluate NAME --data data/abcd_fresh --out results/pretrain/fresh/NAME.json``; paired
+    t-test, where the rest predictor's per-pair errors show that both scored the very same pairs)."""
     runs = {r["model"]: r["scores"].get("test", r["scores"].get("valid")) for r in pre}
     if {"sgunet", "mgn"} <= set(runs):
         s, m = runs["sgunet"]["rmse_all"], runs["mgn"]["rmse_all"]
         p = stats.ttest_ind_from_stats(s["mean"], s["std"], s["n"], m["mean"], m["std"], m["n"], equal_var=False).pvalue
         yield (f"- Pre-trained SguNet at most pre-trained MGN's error on ABCD: {s['mean']:.4g} vs {m['mean']:.4g}, "
                f"{verdict(s['mean'] <= m['mean'])} (Welch p = {p:.2g} over {s['n']} / {m['n']} held-out pairs, one seed each).")
-    paths = [ROOT / "shipped" / f"{name}.json" for name in ("abcd-mini", "abcd-mini-mgn")]
+    paths = [ROOT / "pretrain" / "fresh" / f"{name}.json" for name in ("abcd-mini", "abcd-mini-mgn")]
     if not all(path.exists() for path in paths):
         return
-    s, m = (json.loads(path.read_text())["fresh"] for path in paths)
-    if s["command"] == m["command"] and "rmse_per_trajectory" in s and "rmse_per_trajectory" in m:
-        a, b = np.array(s["rmse_per_trajectory"]), np.array(m["rmse_per_trajectory"])
-        yield (f"- The same on {len(a)} freshly generated ABCD pairs (`{s['command']}`; the shipped `abcd-mini` and "
-               f"`abcd-mini-mgn`): {a.mean():.4g} vs {b.mean():.4g}, {verdict(a.mean() <= b.mean())} (paired t-test "
-               f"p = {stats.ttest_rel(a, b).pvalue:.2g}; SguNet lower on {int((a < b).sum())} of {len(a)} pairs).")
+    s, m = (json.loads(path.read_text())["per_trajectory"] for path in paths)
+    if [t["rest_rmse_all"] for t in s] == [t["rest_rmse_all"] for t in m]:
+        a, b = np.array([t["rmse_all"] for t in s]), np.array([t["rmse_all"] for t in m])
+        yield (f"- The same on {len(a)} freshly generated ABCD pairs (the shipped `abcd-mini` and `abcd-mini-mgn`, "
+               f"results/pretrain/fresh/): {a.mean():.4g} vs {b.mean():.4g}, {verdict(a.mean() <= b.mean())} "
+               f"(paired t-test p = {stats.ttest_rel(a, b).pvalue:.2g}; SguNet lower on {int((a < b).sum())} of {len(a)} pairs).")
 
 
 def claim_lines_3d(t3):

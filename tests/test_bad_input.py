@@ -121,8 +121,8 @@ def test_shipped_models_are_listed_and_usable_by_name(plates3d, tmp_path, capsys
     result = json.loads(out)
     assert result["num_trajectories"] == 2 and np.isfinite(result["summary"]["rmse_all"]["mean"])
     checkpoint = models["abcd-mini"]["path"]
-    code, _, err = run(["evaluate", checkpoint, "--data", str(plates3d), "--out", str(tmp_path / "e.json")], capsys)
-    assert code == 0 and json.loads((tmp_path / "e.json").read_text())["num_trajectories"] == 2
+    code, _, err = run(["evaluate", checkpoint, "--data", str(plates3d), "--out", str(tmp_path / "scores" / "e.json")], capsys)
+    assert code == 0 and json.loads((tmp_path / "scores" / "e.json").read_text())["num_trajectories"] == 2
     code, _, err = run(["render", "abcd-mini", "--data", str(plates3d), "--out", str(tmp_path / "pic")], capsys)
     assert code == 0 and (tmp_path / "pic.png").exists(), err
 

@@ -21,26 +21,27 @@ def summary(monkeypatch, tmp_path):
     sys.modules.pop("summary", None)
 
 
-def shipped(root: Path, name: str, command: str, rmse: list[float] | None):
-    fresh = {"command": command, **({"rmse_per_trajectory": rmse} if rmse is not None else {})}
-    (root / "shipped").mkdir(exist_ok=True)
-    (root / "shipped" / f"{name}.json").write_text(json.dumps({"fresh": fresh}))
+def scored(root: Path, name: str, rest: list[float], rmse: list[float]):
+    """What ``sgunet evaluate NAME --out results/pretrain/fresh/NAME.json`` keeps per trajectory."""
+    (root / "pretrain" / "fresh").mkdir(parents=True, exist_ok=True)
+    per = [{"rmse_all": r, "rest_rmse_all": q} for r, q in zip(rmse, rest)]
+    (root / "pretrain" / "fresh" / f"{name}.json").write_text(json.dumps({"per_trajectory": per}))
 
 
 def test_pretrained_models_compare_pair_by_pair_on_the_same_fresh_pairs(summary, tmp_path):
+    rest = [0.02, 0.03, 0.025, 0.02]
     sgunet, mgn = [0.004, 0.006, 0.010, 0.005], [0.005, 0.008, 0.011, 0.004]
-    shipped(tmp_path, "abcd-mini", "sgunet generate abcd --seed 7", sgunet)
-    shipped(tmp_path, "abcd-mini-mgn", "sgunet generate abcd --seed 7", mgn)
+    scored(tmp_path, "abcd-mini", rest, sgunet)
+    scored(tmp_path, "abcd-mini-mgn", rest, mgn)
     (line,) = summary.pretrained_claim([])
     assert "4 freshly generated ABCD pairs" in line and "holds in the mean" in line
     assert f"paired t-test p = {stats.ttest_rel(sgunet, mgn).pvalue:.2g}" in line
     assert "SguNet lower on 3 of 4 pairs" in line
 
 
-@pytest.mark.parametrize("case", ["other fresh set", "no per-pair RMSE", "one model shipped"])
+@pytest.mark.parametrize("case", ["other pairs", "one model scored"])
 def test_pretrained_models_are_not_paired_across_different_pairs(summary, tmp_path, case):
-    shipped(tmp_path, "abcd-mini", "sgunet generate abcd --seed 7", [0.004, 0.006] if case != "no per-pair RMSE" else None)
-    if case != "one model shipped":
-        shipped(tmp_path, "abcd-mini-mgn", "sgunet generate abcd --seed 8" if case == "other fresh set" else
-                "sgunet generate abcd --seed 7", [0.005, 0.008])
+    scored(tmp_path, "abcd-mini", [0.02, 0.03], [0.004, 0.006])
+    if case == "other pairs":
+        scored(tmp_path, "abcd-mini-mgn", [0.02, 0.031], [0.005, 0.008])
     assert list(summary.pretrained_claim([])) == []

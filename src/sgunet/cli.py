@@ -152,6 +152,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int | None:
                           device=args.device, precision=args.precision, batch=args.batch, compile=args.compile)
     out = Path(args.out) if args.out else (Path(args.run) / f"eval_{args.split}.json" if Path(args.run).is_dir() else None)
     if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)  # written only once scored: a failure leaves no folder
         out.write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2) if args.json else "\n".join(
         f"{k:20s} {shown(v['mean'], '.6g')} ± {shown(v['std'], '.2g')}  (n={v['n']})" for k, v in result["summary"].items()))
