@@ -162,6 +162,19 @@ def welch(a, b) -> str:
     return f"Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.2g}" if min(len(a), len(b)) > 1 else "no test: one seed"
 
 
+def paired(runs, fraction, first, second) -> str:
+    """"; paired by seed p = ...": a seed's runs share their split and training trajectories
+    whatever their (model, method) ``first`` and ``second``, so the per-seed differences are the
+    samples (more power than Welch's test across the seeds' spread); empty under two common seeds."""
+    a, b = ({r["seed"]: r["scores"]["test"]["rmse_all"]["mean"] for r in cell_runs(runs, *which, fraction)
+             if "rmse_all" in r["scores"]["test"]} for which in (first, second))
+    common = sorted(a.keys() & b.keys())
+    if len(common) < 2:
+        return ""
+    p = stats.ttest_rel([a[s] for s in common], [b[s] for s in common]).pvalue
+    return f"; paired by seed p = {p:.2g}, {' '.join(second)} lower in {sum(b[s] < a[s] for s in common)} of {len(common)} seeds"
+
+
 def claims(t2, pre, t3):
     """One plain statement per claim of the paper, with its p-value, whatever its sign (the heading
     only once a claim can be tested)."""
@@ -176,13 +189,13 @@ def claim_lines(t2, pre):
         if len(a) and len(b):
             g = gain(a.mean(), b.mean())
             yield (f"- FT-Uniform at least 10% better than scratch at 1/16 ({model}): {g:+.1f}%, {verdict(g >= 10)} "
-                   f"({welch(a, b)}, {len(a)} / {len(b)} seeds).")
+                   f"({welch(a, b)}, {len(a)} / {len(b)} seeds{paired(t2, 16, (model, 'scratch'), (model, 'uniform'))}).")
     for model in ("sgunet", "mgn"):
         for f in (1, 8, 16):
             u, n = cell(t2, model, "uniform", f), cell(t2, model, "first-n", f)
             if len(u) and len(n):
                 yield (f"- Uniform at least as good as First-N ({model}, {'all' if f == 1 else f'1/{f}'} data): "
-                       f"{u.mean():.4g} vs {n.mean():.4g}, {verdict(u.mean() <= n.mean())} ({welch(u, n)}).")
+                       f"{u.mean():.4g} vs {n.mean():.4g}, {verdict(u.mean() <= n.mean())} ({welch(u, n)}{paired(t2, f, (model, 'first-n'), (model, 'uniform'))}).")
     yield from sgunet_vs_mgn(t2, (1, 8, 16), "data")
     yield from pretrained_claim(pre)
 
@@ -217,7 +230,7 @@ def claim_lines_3d(t3):
         if len(a) and len(b):
             g, ref = gain(a.mean(), b.mean()), gain(PAPER_T3[(model, "scratch")][2], PAPER_T3[(model, "uniform")][2])
             yield (f"- FT-Uniform better than scratch at 1/8 of the 3D plates ({model}; paper {ref:+.2f}%): "
-                   f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} / {len(b)} seeds).")
+                   f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} / {len(b)} seeds{paired(t3, 8, (model, 'scratch'), (model, 'uniform'))}).")
     yield from sgunet_vs_mgn(t3, (1, 4, 8), "of the 3D plates", seeds=True)
 
 
@@ -229,7 +242,8 @@ def sgunet_vs_mgn(runs, fractions, what, seeds=False):
         if len(sg) and len(mg):
             counts = f", {len(sg)} / {len(mg)} seeds" if seeds else ""
             yield (f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} {what}): "
-                   f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}{counts}).")
+                   f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}{counts}"
+                   f"{paired(runs, f, ('mgn', 'scratch'), ('sgunet', 'scratch'))}).")
 
 
 def pretrain_section(pre):

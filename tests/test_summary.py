@@ -45,3 +45,18 @@ def test_pretrained_models_are_not_paired_across_different_pairs(summary, tmp_pa
     if case == "other pairs":
         scored(tmp_path, "abcd-mini-mgn", [0.02, 0.031], [0.005, 0.008])
     assert list(summary.pretrained_claim([])) == []
+
+
+def record(model, method, seed, rmse):
+    return {"model": model, "method": method, "fraction": 16, "seed": seed, "scores": {"test": {"rmse_all": {"mean": rmse}}}}
+
+
+def test_methods_are_paired_by_seed_and_only_on_common_seeds(summary):
+    scratch = {1: 0.0070, 2: 0.0064, 3: 0.0075, 4: 0.0068}
+    uniform = {1: 0.0066, 2: 0.0065, 3: 0.0071, 5: 0.0060}  # seed 4 and seed 5 have no partner
+    runs = ([record("sgunet", "scratch", s, v) for s, v in scratch.items()]
+            + [record("sgunet", "uniform", s, v) for s, v in uniform.items()])
+    p = stats.ttest_rel([scratch[s] for s in (1, 2, 3)], [uniform[s] for s in (1, 2, 3)]).pvalue
+    assert summary.paired(runs, 16, ("sgunet", "scratch"), ("sgunet", "uniform")) == (
+        f"; paired by seed p = {p:.2g}, sgunet uniform lower in 2 of 3 seeds")
+    assert summary.paired(runs[:2] + runs[4:5], 16, ("sgunet", "scratch"), ("sgunet", "uniform")) == ""
