@@ -24,9 +24,10 @@ def _setup_logging(out: Path | None = None, verbose: bool = False) -> None:
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
 
-def _at_least_one(name: str, value: int | None) -> None:
-    if value is not None and value < 1:
-        raise ValueError(f"{name} must be at least 1, got {value}")
+def _at_least_one(args: argparse.Namespace, *names: str) -> None:
+    for name in names:  # count options: None means not given
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            raise ValueError(f"--{name} must be at least 1, got {getattr(args, name)}")
 
 
 def _data_folder(path: str) -> Path:
@@ -61,8 +62,7 @@ def cmd_generate(args: argparse.Namespace) -> int | None:
     """Generate FEA trajectories of a scenario into a data set folder (resumable)."""
     from .data.generate import check_request, default_split_counts, generate
 
-    for name in ("num", "workers", "steps"):
-        _at_least_one(f"--{name}", getattr(args, name))
+    _at_least_one(args, "num", "workers", "steps")
     try:
         options = json.loads(args.options) if args.options else {}
     except json.JSONDecodeError as exc:
@@ -146,8 +146,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int | None:
     from .simulate.evaluate import evaluate_run
     from .simulate.metrics import shown
 
-    for name in ("steps", "limit", "batch"):
-        _at_least_one(f"--{name}", getattr(args, name))
+    _at_least_one(args, "steps", "limit", "batch")
     result = evaluate_run(args.run, _data_folder(args.data), args.split, args.checkpoint, args.steps, args.limit,
                           device=args.device, precision=args.precision, batch=args.batch, compile=args.compile)
     out = Path(args.out) if args.out else (Path(args.run) / f"eval_{args.split}.json" if Path(args.run).is_dir() else None)
@@ -186,7 +185,7 @@ def cmd_demo(args: argparse.Namespace) -> int | None:
     """The README's main job: fine-tune the shipped model and train from scratch on fresh 2D plates."""
     from .apps.demo import run_demo
 
-    _at_least_one("--steps", args.steps)
+    _at_least_one(args, "steps")
     run_demo(Path(args.out), steps=args.steps, device=args.device)
 
 
