@@ -26,8 +26,8 @@ def _setup_logging(out: Path | None = None, verbose: bool = False) -> None:
 
 def _at_least_one(args: argparse.Namespace, *names: str) -> None:
     for name in names:  # count options: None means not given
-        if getattr(args, name) is not None and getattr(args, name) < 1:
-            raise ValueError(f"--{name} must be at least 1, got {getattr(args, name)}")
+        if (value := getattr(args, name)) is not None and value < 1:
+            raise ValueError(f"--{name} must be at least 1, got {value}")
 
 
 def _data_folder(path: str) -> Path:
