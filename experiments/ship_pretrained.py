@@ -10,8 +10,9 @@ Usage: python experiments/ship_pretrained.py NAME RUN_DIR --data-command CMD --t
   --continues: for a run warm-started (``sgunet train --init``) from an earlier model, either that
           model's shipped record (``results/shipped/NAME.json``, read before it is replaced) or its
           run folder (with ``summary.json``; then ``--continues-command`` names the command that
-          trained it): the card names the earlier training command and counts its steps and
-          core-hours in the totals.
+          trained it): the card names the earlier training commands (a record's own earlier ones
+          too, so a model continued twice names all three) and counts their steps and core-hours
+          in the totals.
   --pool: the size of the training pool of base geometries (ABCD): the card also scores the fresh
           pairs made only of seen geometries apart from those with at least one unseen geometry.
 Writes a rollout picture of the first fresh trajectory, its error and its strain error against
@@ -84,18 +85,21 @@ def earlier_record(path: Path, command: str | None) -> dict:
     return json.loads(path.read_text())
 
 
-def earlier_training(record: dict, summary: dict) -> tuple[dict, str]:
-    """The training a warm-started run continued (``--continues``): what the new record keeps of it
-    and its card line."""
+def earlier_training(record: dict, summary: dict) -> tuple[list[dict], str]:
+    """The trainings a warm-started run continued (``--continues``), oldest first: the record's own
+    earlier ones (a record of a continued model), then the record's training up to the checkpoint
+    the run started from; and their card line."""
     start = summary.get("warm_start")
     if start is None:
         raise SystemExit("--continues: the run's summary.json has no warm_start (was it trained with --init?)")
-    earlier = {"train_command": record["train_command"], "checkpoint_step": start["step"],
-               **{k: record["run_summary"][k] for k in ("steps", "wall_time_s")}}
-    line = (f"- started from: the step-{start['step']:,} checkpoint of `{earlier['train_command']}` "
-            f"({earlier['steps']:,} steps, {earlier['wall_time_s'] / 3600:.1f} core-hours), then the training below; "
-            f"the steps and core-hours of the headline count both")
-    return earlier, line
+    before = record.get("continued_from", [])
+    stages = [*(before if isinstance(before, list) else [before]),  # a record of one earlier training keeps a dict
+              {"train_command": record["train_command"], "checkpoint_step": start["step"],
+               **{k: record["run_summary"][k] for k in ("steps", "wall_time_s")}}]
+    line = "- started from: " + ", continued to ".join(
+        f"the step-{e['checkpoint_step']:,} checkpoint of `{e['train_command']}` "
+        f"({e['steps']:,} steps, {e['wall_time_s'] / 3600:.1f} core-hours)" for e in stages)
+    return stages, line + ", then the training below; the steps and core-hours of the headline count them all"
 
 
 def by_pool(fresh: dict, data: Path, split: str, pool: int) -> list[str]:
@@ -167,8 +171,8 @@ def main():
         os.replace(staged, out)
     s = fresh["summary"]
     params = parameter_count(build_model(cfg.model))
-    core_hours = (summary["wall_time_s"] * cpu_threads(summary) + (earlier["wall_time_s"] if earlier else 0)) / 3600
-    steps = f"{earlier['checkpoint_step']:,} + {summary['steps']:,}" if earlier else f"{summary['steps']:,}"
+    core_hours = (summary["wall_time_s"] * cpu_threads(summary) + sum(e["wall_time_s"] for e in earlier or [])) / 3600
+    steps = " + ".join([*(f"{e['checkpoint_step']:,}" for e in earlier or []), f"{summary['steps']:,}"])
     lead = args.what.rstrip(": ")  # "WHAT: MODEL (CONFIG), ..." whether or not WHAT ends with its colon
     transfer = summary.get("transfer")
     trained = f"fine-tuned from `{transfer['pretrained']}` for" if transfer else "trained"

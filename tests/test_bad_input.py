@@ -221,5 +221,22 @@ def test_shipping_counts_an_earlier_run_folder_like_its_record(tmp_path):
     from_folder = ship.earlier_training(ship.earlier_record(tmp_path, "sgunet train a"), warm)
     assert from_folder == ship.earlier_training(ship.earlier_record(record, None), warm)
     earlier, line = from_folder
-    assert earlier == {"train_command": "sgunet train a", "checkpoint_step": 6000, "steps": 6001, "wall_time_s": 7200.0}
-    assert "the step-6,000 checkpoint of `sgunet train a` (6,001 steps, 2.0 core-hours)" in line
+    assert earlier == [{"train_command": "sgunet train a", "checkpoint_step": 6000, "steps": 6001, "wall_time_s": 7200.0}]
+    assert "the step-6,000 checkpoint of `sgunet train a` (6,001 steps, 2.0 core-hours), then" in line
+
+
+def test_shipping_a_model_continued_twice_names_both_earlier_trainings(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("ship_pretrained", Path(__file__).parents[1] / "experiments" / "ship_pretrained.py")
+    ship = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ship)
+    first = {"train_command": "sgunet train a", "checkpoint_step": 6000, "steps": 6001, "wall_time_s": 7200.0}
+    second_record = {"train_command": "sgunet train b --init a", "run_summary": {"steps": 3501, "wall_time_s": 5400.0}}
+    warm = {"warm_start": {"checkpoint": "b/best.pt", "step": 3500}}
+    for kept in (first, [first]):  # a record of one earlier training keeps it as a dict
+        earlier, line = ship.earlier_training({**second_record, "continued_from": kept}, warm)
+        assert earlier == [first, {"train_command": "sgunet train b --init a", "checkpoint_step": 3500, "steps": 3501,
+                                   "wall_time_s": 5400.0}]
+        assert line.startswith("- started from: the step-6,000 checkpoint of `sgunet train a` (6,001 steps, 2.0 core-hours), "
+                               "continued to the step-3,500 checkpoint of `sgunet train b --init a` (3,501 steps, 1.5 core-hours), then")
