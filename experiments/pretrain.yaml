@@ -4,10 +4,11 @@ description: >
   (990 / 55 / 55) from a pool of 200 procedural base geometries at the scenario's default element
   size (0.15: about 700-1,400 vertices per pair; the paper's ABCD: 4,445), 20 load steps, the
   continuity rule on. The 2D plate's recipe (warm-up and cosine LR from 1e-3 to 1e-5, no x^t - x^0
-  node features) at the configs' batch sizes (4 and 2) for a time budget, the LR schedule ending with
-  it: SguNet 4 hours of one core; MGN, whose step takes longer, 165 minutes on two threads, which
-  make its step 1.45x faster than one (benchmarks/threads.py): the steps of 4 hours of one core, in
-  5.5 core-hours. Scaled down: the paper trains 1M steps on 20,000 pairs.
+  node features) at the configs' batch sizes (4 and 2), the LR schedule ending with the budget:
+  SguNet for 4 hours of one core (3,473 steps, results/pretrain/runs/sgunet_scratch_f1_s0.json);
+  MGN for the same 3,473 steps, as the paper compares the two at equal steps, on two threads, which
+  make its step faster than one (benchmarks/threads.py), capped at 165 minutes. Scaled down: the
+  paper trains 1M steps on 20,000 pairs.
 command: sgunet experiment experiments/pretrain.yaml
 data: data/abcd_v2
 generate: {scenario: abcd, splits: {train: 990, valid: 55, test: 55}, seed: 2, options: {pool_size: 200}}
@@ -24,4 +25,4 @@ evaluate_batch: 8  # trajectories rolled out together when scoring (the same num
 models: {sgunet: sgunet_abcd, mgn: mgn_abcd}
 grid:
   - {models: [sgunet], methods: [scratch], fractions: [1], seeds: [0]}
-  - {models: [mgn], methods: [scratch], fractions: [1], seeds: [0], threads: 2, overrides: [train.minutes=165]}
+  - {models: [mgn], methods: [scratch], fractions: [1], seeds: [0], threads: 2, steps: 3473, overrides: [train.minutes=165]}

@@ -22,12 +22,13 @@ def _spec(tmp_path, plate_data, name, grid, pretrained=None):
 
 def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data, caplog):
     pre = _spec(tmp_path, plate_data, "pre", [{"models": ["sgunet"], "methods": ["scratch"], "fractions": [1],
-                                                "seeds": [0], "threads": 2}])
+                                                "seeds": [0], "threads": 2, "steps": 4}])
     assert run_experiment(pre, jobs=1) == ["sgunet_scratch_f1_s0"]
-    # a row's threads: the run trains on them, and its core-hours count them
+    # a row's threads and steps: the run trains on them (not the spec's 6 steps), and its core-hours count the threads
     record = json.loads((tmp_path / "results" / "pre" / "runs" / "sgunet_scratch_f1_s0.json").read_text())
     trained = json.loads((tmp_path / "runs" / "pre" / "sgunet_scratch_f1_s0" / "summary.json").read_text())
     assert record["threads"] == 2 and trained["cpu_threads"] == 2
+    assert record["steps"] == record["steps_budget"] == trained["steps"] == 4
     assert record["core_hours"] == pytest.approx(2 * record["wall_time_s"] / 3600)
     ckpt = str(tmp_path / "runs" / "pre" / "sgunet_scratch_f1_s0" / "best.pt")
     grid = [{"models": ["sgunet"], "methods": ["scratch", "uniform"], "fractions": [1, 2], "seeds": [1]}]

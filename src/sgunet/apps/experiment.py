@@ -32,7 +32,7 @@ METHOD_LABELS = {"scratch": "From scratch", "first-n": "Fine-tuned (First-N)", "
 SPEC_KEYS = {"name", "description", "command", "data", "generate", "out", "runs_dir", "reshuffle", "steps", "overrides",
              "evaluate", "evaluate_limit", "evaluate_batch", "metric", "models", "pretrained", "pictures", "grid",
              "include", "l2sp"}
-GRID_KEYS = {"models", "methods", "fractions", "seeds", "overrides", "tag", "l2sp", "threads"}
+GRID_KEYS = {"models", "methods", "fractions", "seeds", "overrides", "tag", "l2sp", "threads", "steps"}
 PICTURE_KEYS = {"model", "seed", "tags", "fractions"}
 
 
@@ -66,8 +66,8 @@ def picture_entries(spec: dict) -> list[dict]:
 
 
 def run_list(spec: dict) -> list[dict]:
-    """Every run of the grid(s): {id, model, method, fraction, seed, l2sp, overrides, tag, threads}; a
-    row's ``threads`` (default 1) are the CPU threads each of its runs trains and scores with."""
+    """Every run of the grid(s): {id, model, method, fraction, seed, l2sp, overrides, tag, threads, steps_budget}; a
+    row's ``threads`` (default 1) and ``steps`` (default: the spec's) are those of each of its runs."""
     runs = []
     for grid in spec["grid"]:
         for model, method, fraction, seed in itertools.product(grid["models"], grid["methods"], grid["fractions"],
@@ -75,9 +75,9 @@ def run_list(spec: dict) -> list[dict]:
             l2sp = grid.get("l2sp", spec.get("l2sp", 0.0)) if method != "scratch" else 0.0
             tag = grid.get("tag", "")
             run_id = f"{model}_{method}_f{fraction}_s{seed}{('_' + tag) if tag else ''}"
-            runs.append({"id": run_id, "model": model, "method": method, "fraction": int(fraction),
-                         "seed": int(seed), "l2sp": float(l2sp), "overrides": list(grid.get("overrides", [])),
-                         "tag": tag, "threads": int(grid.get("threads", 1))})
+            runs.append({"id": run_id, "model": model, "method": method, "fraction": int(fraction), "seed": int(seed),
+                         "l2sp": float(l2sp), "overrides": list(grid.get("overrides", [])), "tag": tag,
+                         "threads": int(grid.get("threads", 1)), "steps_budget": int(grid.get("steps", spec["steps"]))})
     return runs
 
 
@@ -133,7 +133,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     if run["method"] != "scratch":
         prepare = make_prepare(spec["pretrained"][run["model"]], run["method"], run["l2sp"])
     run_dir = Path(spec["runs_dir"]) / run["id"]
-    summary = train(cfg, spec["data"], run_dir, steps=spec["steps"], seed=run["seed"], fraction=run["fraction"],
+    summary = train(cfg, spec["data"], run_dir, steps=run["steps_budget"], seed=run["seed"], fraction=run["fraction"],
                     resume=True, prepare=prepare, progress=False, splits=splits, device=device, precision=precision)
     t0, scores = time.perf_counter(), {}
     for split in spec.get("evaluate", ["test"]):
@@ -144,7 +144,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     # wall time: training and validation across every resume, plus this scoring; core_hours: × CPU threads
     wall = summary["wall_time_s"] + time.perf_counter() - t0
     return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
-            "steps_budget": spec["steps"], "stopped_by": summary["stopped_by"],
+            "stopped_by": summary["stopped_by"],
             "train_trajectories": summary["train_trajectories"], "wall_time_s": wall,
             "core_hours": wall * (run["threads"] if summary["device"] == "cpu" else 1) / 3600,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
