@@ -160,6 +160,7 @@ def test_a_misspelt_experiment_spec_key_is_one_line(tmp_path, capsys):
     assert not (tmp_path / "r").exists() and not (tmp_path / "runs").exists() and not (tmp_path / "d").exists()
 
 
+SHIPPING_SCRIPT = Path(__file__).parents[1] / "experiments" / "ship_pretrained.py"
 SHIPPING_REFUSALS = {"no run": "summary.json: missing", "no split": "no split 'nosuch'",
                      "not warm-started": "has no warm_start (was it trained with --init?)",
                      "earlier run without command": "a run folder needs --continues-command",
@@ -194,8 +195,7 @@ def test_shipping_refuses_before_writing_anything(tmp_path, plates3d, case):
              "another earlier run": ["--continues", str(earlier), "--continues-command", "t"],
              "record with command": ["--continues", str(earlier / "summary.json"), "--continues-command", "t"]}.get(case, [])
     before = sorted(p.name for p in PRETRAINED_DIR.iterdir())
-    script = Path(__file__).parents[1] / "experiments" / "ship_pretrained.py"
-    r = subprocess.run([sys.executable, str(script), "refused", str(run_dir), "--data-command", "x",
+    r = subprocess.run([sys.executable, str(SHIPPING_SCRIPT), "refused", str(run_dir), "--data-command", "x",
                         "--train-command", "y", "--fresh", str(plates3d), "--split", "nosuch",
                         "--fresh-command", "z", *extra], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode != 0
@@ -206,13 +206,20 @@ def test_shipping_refuses_before_writing_anything(tmp_path, plates3d, case):
     assert not (tmp_path / "results").exists()
 
 
-def test_shipping_counts_an_earlier_run_folder_like_its_record(tmp_path):
+def _shipping_script():
+    """``experiments/ship_pretrained.py`` as a module (it is a script, not part of the package)."""
     import importlib.util
-    import json
 
-    spec = importlib.util.spec_from_file_location("ship_pretrained", Path(__file__).parents[1] / "experiments" / "ship_pretrained.py")
+    spec = importlib.util.spec_from_file_location("ship_pretrained", SHIPPING_SCRIPT)
     ship = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ship)
+    return ship
+
+
+def test_shipping_counts_an_earlier_run_folder_like_its_record(tmp_path):
+    import json
+
+    ship = _shipping_script()
     run_summary = {"steps": 6001, "wall_time_s": 7200.0}
     (tmp_path / "summary.json").write_text(json.dumps(run_summary))
     record = tmp_path / "record.json"
@@ -226,11 +233,7 @@ def test_shipping_counts_an_earlier_run_folder_like_its_record(tmp_path):
 
 
 def test_shipping_a_model_continued_twice_names_both_earlier_trainings(tmp_path):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("ship_pretrained", Path(__file__).parents[1] / "experiments" / "ship_pretrained.py")
-    ship = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ship)
+    ship = _shipping_script()
     first = {"train_command": "sgunet train a", "checkpoint_step": 6000, "steps": 6001, "wall_time_s": 7200.0}
     second_record = {"train_command": "sgunet train b --init a", "run_summary": {"steps": 3501, "wall_time_s": 5400.0}}
     warm = {"warm_start": {"checkpoint": "b/best.pt", "step": 3500}}
