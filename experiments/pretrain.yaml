@@ -7,8 +7,10 @@ description: >
   node features) at the configs' batch sizes (4 and 2), the LR schedule ending with the budget:
   SguNet for 4 hours of one core (3,473 steps, results/pretrain/runs/sgunet_scratch_f1_s0.json);
   MGN for the same 3,473 steps, as the paper compares the two at equal steps, on two threads, which
-  make its step faster than one (benchmarks/threads.py), capped at 165 minutes. Scaled down: the
-  paper trains 1M steps on 20,000 pairs.
+  make its step faster than one (benchmarks/threads.py), capped at 165 minutes. Part of MGN's
+  training shared the two cores with other jobs, so the cap ended it before those steps (the steps
+  column below); its LR schedule, which follows the budget where that is further along than the
+  steps, still ran to its end. Scaled down: the paper trains 1M steps on 20,000 pairs.
 command: sgunet experiment experiments/pretrain.yaml
 data: data/abcd_v2
 generate: {scenario: abcd, splits: {train: 990, valid: 55, test: 55}, seed: 2, options: {pool_size: 200}}
