@@ -98,6 +98,12 @@ def test_steps_sentence_reports_the_steps_the_runs_reached():
     timed = [{"steps": 365, "stopped_by": "minutes"}, {"steps": 367, "stopped_by": "minutes"}]
     assert _steps_done({"steps": 200000}, timed) == "365–367 training steps per run (stopped by: minutes; at most 200000)"
     assert _steps_done({"steps": 6}, [{"steps": 6, "stopped_by": "steps"}]) == "6 training steps per run"
+    # a row's own budget is the one its runs are held to, not the spec's
+    rows = [{"steps": 3473, "steps_budget": 200000, "stopped_by": "minutes"},
+            {"steps": 2879, "steps_budget": 3473, "stopped_by": "minutes"}]
+    assert _steps_done({"steps": 200000}, rows) == \
+        "2879–3473 training steps per run (stopped by: minutes; at most 3473 or 200000)"
+    assert _steps_done({"steps": 6}, [{"steps": 4, "steps_budget": 4, "stopped_by": "steps"}]) == "4 training steps per run"
 
 
 def test_report_text_and_generated_blocks(tmp_path):

@@ -144,8 +144,7 @@ def execute(spec: dict, run: dict, device: str | None = None, precision: str | N
     # wall time: training and validation across every resume, plus this scoring; core_hours: × CPU threads
     wall = summary["wall_time_s"] + time.perf_counter() - t0
     return {**run, "experiment": spec["name"], "config": cfg.to_dict(), "steps": summary["steps"],
-            "stopped_by": summary["stopped_by"],
-            "train_trajectories": summary["train_trajectories"], "wall_time_s": wall,
+            "stopped_by": summary["stopped_by"], "train_trajectories": summary["train_trajectories"], "wall_time_s": wall,
             "core_hours": wall * (run["threads"] if summary["device"] == "cpu" else 1) / 3600,
             "best_valid_rmse": summary["best_valid_rmse"], "history": summary["history"], "scores": scores,
             "loss_curve": logged_losses(run_dir / "log.csv"), "data": str(spec["data"])}
@@ -269,13 +268,14 @@ def _fmt(values) -> str:
 
 
 def _steps_done(spec, results: list[dict]) -> str:
-    """The training steps the runs made: the spec's count, or the range a time budget let them reach."""
-    done = sorted({r["steps"] for r in results if "steps" in r})
-    if not done or done == [spec["steps"]]:
-        return f"{spec['steps']} training steps per run"
-    reached = str(done[0]) if len(done) == 1 else f"{done[0]}–{done[-1]}"
+    """The training steps the runs made: their budget (a row's or the spec's), or the range a time budget let them reach."""
+    done = sorted({r["steps"] for r in results}) or [spec["steps"]]
+    budgets = sorted({r.get("steps_budget", spec["steps"]) for r in results}) or [spec["steps"]]
+    if done == budgets == budgets[:1]:
+        return f"{budgets[0]} training steps per run"
+    reached = f"{done[0]}–{done[-1]}" if len(done) > 1 else str(done[0])
     stops = ", ".join(sorted({r.get("stopped_by", "steps") for r in results}))
-    return f"{reached} training steps per run (stopped by: {stops}; at most {spec['steps']})"
+    return f"{reached} training steps per run (stopped by: {stops}; at most {' or '.join(map(str, budgets))})"
 
 
 def summarize(spec_path: str | Path) -> Path:
