@@ -189,7 +189,7 @@ def claim_lines(t2, pre):
         if len(a) and len(b):
             g = gain(a.mean(), b.mean())
             yield (f"- FT-Uniform at least 10% better than scratch at 1/16 ({model}): {g:+.1f}%, {verdict(g >= 10)} "
-                   f"({welch(a, b)}, {len(a)} / {len(b)} seeds{paired(t2, 16, (model, 'scratch'), (model, 'uniform'))}).")
+                   f"({welch(a, b)}, {len(a)} scratch / {len(b)} FT-Uniform seeds{paired(t2, 16, (model, 'scratch'), (model, 'uniform'))}).")
     for model in ("sgunet", "mgn"):
         for f in (1, 8, 16):
             u, n = cell(t2, model, "uniform", f), cell(t2, model, "first-n", f)
@@ -230,7 +230,7 @@ def claim_lines_3d(t3):
         if len(a) and len(b):
             g, ref = gain(a.mean(), b.mean()), gain(PAPER_T3[(model, "scratch")][2], PAPER_T3[(model, "uniform")][2])
             yield (f"- FT-Uniform better than scratch at 1/8 of the 3D plates ({model}; paper {ref:+.2f}%): "
-                   f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} / {len(b)} seeds{paired(t3, 8, (model, 'scratch'), (model, 'uniform'))}).")
+                   f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} scratch / {len(b)} FT-Uniform seeds{paired(t3, 8, (model, 'scratch'), (model, 'uniform'))}).")
     yield from sgunet_vs_mgn(t3, (1, 4, 8), "of the 3D plates", seeds=True)
 
 
@@ -240,7 +240,7 @@ def sgunet_vs_mgn(runs, fractions, what, seeds=False):
     for f in fractions:
         sg, mg = cell(runs, "sgunet", "scratch", f), cell(runs, "mgn", "scratch", f)
         if len(sg) and len(mg):
-            counts = f", {len(sg)} / {len(mg)} seeds" if seeds else ""
+            counts = f", {len(sg)} SguNet / {len(mg)} MGN seeds" if seeds else ""
             yield (f"- SguNet at most MGN's error at equal parameters (scratch, {'all' if f == 1 else f'1/{f}'} {what}): "
                    f"{sg.mean():.4g} vs {mg.mean():.4g}, {verdict(sg.mean() <= mg.mean())} ({welch(sg, mg)}{counts}"
                    f"{paired(runs, f, ('mgn', 'scratch'), ('sgunet', 'scratch'))}).")
