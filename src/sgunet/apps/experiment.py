@@ -271,7 +271,7 @@ def _steps_done(spec, results: list[dict]) -> str:
     """The training steps the runs made: their budget (a row's or the spec's), or the range a time budget let them reach."""
     done = sorted({r["steps"] for r in results}) or [spec["steps"]]
     budgets = sorted({r.get("steps_budget", spec["steps"]) for r in results}) or [spec["steps"]]
-    if done == budgets == budgets[:1]:
+    if len(budgets) == 1 and done == budgets:
         return f"{budgets[0]} training steps per run"
     reached = f"{done[0]}–{done[-1]}" if len(done) > 1 else str(done[0])
     stops = ", ".join(sorted({r.get("stopped_by", "steps") for r in results}))
