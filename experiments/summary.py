@@ -183,13 +183,22 @@ def claims(t2, pre, t3):
         print("\n**The paper's claims on our data**\n\n" + "\n".join(lines))
 
 
-def claim_lines(t2, pre):
+def ft_vs_scratch(runs, fraction, claim, holds, paper=None):
+    """The claim "FT-Uniform {claim}" per model at one data fraction: the gain over scratch in %,
+    whether ``holds(gain)``, its p-values and seed counts; ``paper`` (the column of PAPER_T3) adds the
+    paper's gain from Table 3."""
     for model in ("sgunet", "mgn"):
-        a, b = cell(t2, model, "scratch", 16), cell(t2, model, "uniform", 16)
+        a, b = cell(runs, model, "scratch", fraction), cell(runs, model, "uniform", fraction)
         if len(a) and len(b):
             g = gain(a.mean(), b.mean())
-            yield (f"- FT-Uniform at least 10% better than scratch at 1/16 ({model}): {g:+.1f}%, {verdict(g >= 10)} "
-                   f"({welch(a, b)}, {len(a)} scratch / {len(b)} FT-Uniform seeds{paired(t2, 16, (model, 'scratch'), (model, 'uniform'))}).")
+            ref = ("" if paper is None else
+                   f"; paper {gain(PAPER_T3[(model, 'scratch')][paper], PAPER_T3[(model, 'uniform')][paper]):+.2f}%")
+            yield (f"- FT-Uniform {claim} ({model}{ref}): {g:+.1f}%, {verdict(holds(g))} ({welch(a, b)}, "
+                   f"{len(a)} scratch / {len(b)} FT-Uniform seeds{paired(runs, fraction, (model, 'scratch'), (model, 'uniform'))}).")
+
+
+def claim_lines(t2, pre):
+    yield from ft_vs_scratch(t2, 16, "at least 10% better than scratch at 1/16", lambda g: g >= 10)
     for model in ("sgunet", "mgn"):
         for f in (1, 8, 16):
             u, n = cell(t2, model, "uniform", f), cell(t2, model, "first-n", f)
@@ -225,12 +234,7 @@ def pretrained_claim(pre):
 def claim_lines_3d(t3):
     """Table 3's claims: FT-Uniform better than scratch at 1/8 of the 3D training plates; SguNet at
     most MGN's error at equal parameters (the Table 1 rows) where both scratch cells have run."""
-    for model in ("sgunet", "mgn"):
-        a, b = cell(t3, model, "scratch", 8), cell(t3, model, "uniform", 8)
-        if len(a) and len(b):
-            g, ref = gain(a.mean(), b.mean()), gain(PAPER_T3[(model, "scratch")][2], PAPER_T3[(model, "uniform")][2])
-            yield (f"- FT-Uniform better than scratch at 1/8 of the 3D plates ({model}; paper {ref:+.2f}%): "
-                   f"{g:+.1f}%, {verdict(g > 0)} ({welch(a, b)}, {len(a)} scratch / {len(b)} FT-Uniform seeds{paired(t3, 8, (model, 'scratch'), (model, 'uniform'))}).")
+    yield from ft_vs_scratch(t3, 8, "better than scratch at 1/8 of the 3D plates", lambda g: g > 0, paper=2)
     yield from sgunet_vs_mgn(t3, (1, 4, 8), "of the 3D plates", seeds=True)
 
 

@@ -47,8 +47,22 @@ def test_pretrained_models_are_not_paired_across_different_pairs(summary, tmp_pa
     assert list(summary.pretrained_claim([])) == []
 
 
-def record(model, method, seed, rmse):
-    return {"model": model, "method": method, "fraction": 16, "seed": seed, "scores": {"test": {"rmse_all": {"mean": rmse}}}}
+def record(model, method, seed, rmse, fraction=16):
+    return {"model": model, "method": method, "fraction": fraction, "seed": seed,
+            "scores": {"test": {"rmse_all": {"mean": rmse}}}}
+
+
+def test_fine_tuning_gain_is_stated_per_model_against_its_threshold(summary):
+    # mgn: scratch 0.0100, FT 0.0095 in the mean: a 5% gain, so "better" holds and "at least 10%" does not
+    runs = ([record("mgn", "scratch", s, v, 8) for s, v in ((1, 0.0098), (2, 0.0102))]
+            + [record("mgn", "uniform", s, v, 8) for s, v in ((1, 0.0094), (2, 0.0096))]
+            + [record("sgunet", "scratch", 1, 0.0090, 8)])  # no FT run: no statement
+    (better,) = summary.ft_vs_scratch(runs, 8, "better than scratch at 1/8", lambda g: g > 0, paper=2)
+    (tenfold,) = summary.ft_vs_scratch(runs, 8, "at least 10% better than scratch at 1/8", lambda g: g >= 10)
+    assert better.startswith("- FT-Uniform better than scratch at 1/8 (mgn; paper +12.60%): +5.0%, holds in the mean")
+    assert tenfold.startswith("- FT-Uniform at least 10% better than scratch at 1/8 (mgn): +5.0%, does not hold")
+    p = stats.ttest_ind([0.0098, 0.0102], [0.0094, 0.0096], equal_var=False).pvalue
+    assert f"Welch p = {p:.2g}, 2 scratch / 2 FT-Uniform seeds; paired by seed" in tenfold
 
 
 def test_methods_are_paired_by_seed_and_only_on_common_seeds(summary):
