@@ -12,6 +12,7 @@ from sgunet.simulate.dataset import TrajectoryDataset
 from sgunet.simulate.checkpoint import CheckpointError, check_compatible, load_checkpoint
 from sgunet.simulate.evaluate import evaluate_run, load_run
 from sgunet.train.loop import WeightAverage, train
+from sgunet.train.runlog import RunLog
 from sgunet.simulate.rollout import rollout, scored_nodes
 from sgunet.simulate.metrics import rollout_rmse
 from sgunet.simulate.simulator import LearnedSimulator
@@ -73,6 +74,8 @@ def test_resume_continues_identically(plate_data, tmp_path, extra):
         loop.save_checkpoint = orig
     train(c, plate_data, tmp_path / "b", steps=20, resume=True, progress=False)
     resumed = load_checkpoint(tmp_path / "b" / "last.pt")
+    steps = [[row.split(",")[0] for row in (tmp_path / r / "log.csv").read_text().splitlines()] for r in "ab"]
+    assert steps[0] == steps[1]  # each logged step once
     for entry in ("model", "live_model") if extra else ("model",):
         for k, v in full[entry].items():
             assert torch.equal(v, resumed[entry][k]), (entry, k)
@@ -365,3 +368,11 @@ def test_warm_start_and_resume_begin_from_the_checkpoint_and_refuse_another_mode
         make_warm_start(tmp_path / "a" / "last.pt", other.model)
     with pytest.raises(CheckpointError, match="model.latent 16 in the checkpoint, 8 here\\); resume it"):
         train(other, plate_data, tmp_path / "a", steps=10, resume=True, progress=False)
+
+
+def test_a_resumed_log_drops_the_rows_written_after_the_checkpoint(tmp_path):
+    (tmp_path / "log.csv").write_text("step,loss,lr,steps_per_s,valid_rmse\n"
+                                      "50,3.2,0.1,0.7,\n100,3.0,0.1,0.7,\n100,,,,0.03\n150,2.9,0.1,0.7,\n")
+    RunLog(tmp_path, 200, lines=False, start=100)
+    assert (tmp_path / "log.csv").read_text().splitlines() == [
+        "step,loss,lr,steps_per_s,valid_rmse", "50,3.2,0.1,0.7,", "100,3.0,0.1,0.7,", "100,,,,0.03"]

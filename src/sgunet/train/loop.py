@@ -179,7 +179,7 @@ def _fit(run: Optimisation, train_set: TrajectoryDataset, valid_set: TrajectoryD
     tc = run.cfg.train
     model = run.simulator if world == 1 else torch.nn.parallel.DistributedDataParallel(
         run.simulator, device_ids=[device.index] if device.type == "cuda" else None)
-    runlog = RunLog(out, tc.steps, lines=not progress)
+    runlog = RunLog(out, tc.steps, lines=not progress, start=run.start)
     bar = tqdm(total=tc.steps, initial=run.start, desc=f"train {run.cfg.name}", disable=not progress or rank != 0)
     step = run.start
     sampler = StepBatchSampler(len(train_set), tc.batch_size, tc.seed, run.start, tc.steps, rank)
@@ -201,12 +201,14 @@ def _fit(run: Optimisation, train_set: TrajectoryDataset, valid_set: TrajectoryD
             if rank == 0:
                 if step % tc.log_every == 0 or last:
                     runlog.interval(step, run.scheduler.get_last_lr()[0], bar, run.clock)
-                closing = run.clock.elapsed()
+                t0 = run.clock.elapsed()
                 if step % tc.valid_every == 0 or last:
                     run.validate(valid_set, step, out, runlog)
                 if step % tc.checkpoint_every == 0 or last:
                     run.checkpoint(out / "last.pt", step)
-                run.clock.closing_s = max(run.clock.closing_s, run.clock.elapsed() - closing)
+                closing = run.clock.elapsed() - t0
+                run.clock.closing_s = max(run.clock.closing_s, closing)
+                runlog.exclude(closing)
             if last:
                 break
     bar.close()

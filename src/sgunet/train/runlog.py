@@ -19,11 +19,26 @@ log = logging.getLogger(__name__)
 
 
 class RunLog:
-    """``log.csv`` of the run folder ``out`` and its log lines (``lines``: without a progress bar)."""
+    """``log.csv`` of the run folder ``out`` and its log lines (``lines``: without a progress bar).
 
-    def __init__(self, out: Path, steps: int, lines: bool):
+    A run that starts at ``start`` (a resume) keeps the rows up to that step and drops the later
+    ones, which the interrupted run wrote after its last checkpoint and the resumed run writes again.
+    """
+
+    def __init__(self, out: Path, steps: int, lines: bool, start: int = 0):
         self.path, self.name, self.steps, self.lines = out / "log.csv", out.name, steps, lines
         self.losses, self.t_last = [], time.perf_counter()
+        if self.path.exists():
+            with open(self.path, newline="") as f:
+                rows = list(csv.reader(f))
+            kept = rows[:1] + [r for r in rows[1:] if r and int(r[0]) <= start]
+            if len(kept) < len(rows):
+                with open(self.path, "w", newline="") as f:
+                    csv.writer(f).writerows(kept)
+
+    def exclude(self, seconds: float) -> None:
+        """Leave ``seconds`` (a validation, a checkpoint) out of the current interval's steps/s."""
+        self.t_last += seconds
 
     def _row(self, row) -> None:
         new = not self.path.exists()
