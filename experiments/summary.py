@@ -130,8 +130,13 @@ def trivial(name, runs):
     rest = [r["scores"]["test"]["rest_rmse_all"]["mean"] for r in runs if "rest_rmse_all" in r["scores"]["test"]]
     follow = [r["scores"]["test"]["follow_rmse_all"]["mean"] for r in runs if "follow_rmse_all" in r["scores"]["test"]]
     if rest:
-        print(f"\nPredictors that learn nothing, on the same test trajectories (each seed's split): rest "
-              f"{min(rest):.4g}–{max(rest):.4g}, rigid follow of the obstacle {min(follow):.4g}–{max(follow):.4g}")
+        if len(set(rest)) == len(set(follow)) == 1:  # splits kept (no reshuffle): one score each
+            where, rest_s, follow_s = "one split for every run", f"{rest[0]:.4g}", f"{follow[0]:.4g}"
+        else:
+            where, rest_s, follow_s = ("each seed's split", f"{min(rest):.4g}–{max(rest):.4g}",
+                                       f"{min(follow):.4g}–{max(follow):.4g}")
+        print(f"\nPredictors that learn nothing, on the same test trajectories ({where}): rest {rest_s}, "
+              f"rigid follow of the obstacle {follow_s}")
     elif path.exists():
         b = json.loads(path.read_text())["mean_over_seeds"]
         print(f"\nPredictors that learn nothing, on the same test trajectories (experiments/trivial_baselines.py): "
