@@ -76,7 +76,6 @@ def test_methods_are_paired_by_seed_and_only_on_common_seeds(summary):
     assert summary.paired(runs[:2] + runs[4:5], 16, ("sgunet", "scratch"), ("sgunet", "uniform")) == ""
 
 
-
 @pytest.mark.parametrize("rest, line", [((0.0564, 0.0564), "(one split for every run): rest 0.0564, rigid"),
                                         ((0.0263, 0.0284), "(each seed's split): rest 0.0263–0.0284, rigid")])
 def test_trivial_predictors_give_one_score_where_every_run_shares_the_test_split(summary, capsys, rest, line):

@@ -373,6 +373,6 @@ def test_warm_start_and_resume_begin_from_the_checkpoint_and_refuse_another_mode
 def test_a_resumed_log_drops_the_rows_written_after_the_checkpoint(tmp_path):
     (tmp_path / "log.csv").write_text("step,loss,lr,steps_per_s,valid_rmse\n"
                                       "50,3.2,0.1,0.7,\n100,3.0,0.1,0.7,\n100,,,,0.03\n150,2.9,0.1,0.7,\n")
-    RunLog(tmp_path, 200, lines=False, start=100)
+    RunLog(tmp_path, 200, lines=False).resume_at(100)
     assert (tmp_path / "log.csv").read_text().splitlines() == [
         "step,loss,lr,steps_per_s,valid_rmse", "50,3.2,0.1,0.7,", "100,3.0,0.1,0.7,", "100,,,,0.03"]

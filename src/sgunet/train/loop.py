@@ -179,7 +179,9 @@ def _fit(run: Optimisation, train_set: TrajectoryDataset, valid_set: TrajectoryD
     tc = run.cfg.train
     model = run.simulator if world == 1 else torch.nn.parallel.DistributedDataParallel(
         run.simulator, device_ids=[device.index] if device.type == "cuda" else None)
-    runlog = RunLog(out, tc.steps, lines=not progress, start=run.start)
+    runlog = RunLog(out, tc.steps, lines=not progress)
+    if rank == 0:  # the one writer of log.csv
+        runlog.resume_at(run.start)
     bar = tqdm(total=tc.steps, initial=run.start, desc=f"train {run.cfg.name}", disable=not progress or rank != 0)
     step = run.start
     sampler = StepBatchSampler(len(train_set), tc.batch_size, tc.seed, run.start, tc.steps, rank)

@@ -19,15 +19,15 @@ log = logging.getLogger(__name__)
 
 
 class RunLog:
-    """``log.csv`` of the run folder ``out`` and its log lines (``lines``: without a progress bar).
+    """``log.csv`` of the run folder ``out`` and its log lines (``lines``: without a progress bar)."""
 
-    A run that starts at ``start`` (a resume) keeps the rows up to that step and drops the later
-    ones, which the interrupted run wrote after its last checkpoint and the resumed run writes again.
-    """
-
-    def __init__(self, out: Path, steps: int, lines: bool, start: int = 0):
+    def __init__(self, out: Path, steps: int, lines: bool):
         self.path, self.name, self.steps, self.lines = out / "log.csv", out.name, steps, lines
         self.losses, self.t_last = [], time.perf_counter()
+
+    def resume_at(self, start: int) -> None:
+        """Drop the rows after step ``start``: the interrupted run wrote them after its last
+        checkpoint, and the resumed run writes them again."""
         if self.path.exists():
             with open(self.path, newline="") as f:
                 rows = list(csv.reader(f))
