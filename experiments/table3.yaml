@@ -31,6 +31,7 @@ pictures:  # per fraction: scratch and Uniform beside the ground truth, from a s
   - {model: sgunet, seed: 2, fractions: [8]}
   - {model: sgunet, seed: 3, fractions: [1]}  # the Uniform run only: the scratch checkpoint was not kept
   - {model: mgn, seed: 2, fractions: [4]}  # MGN from scratch only: no SguNet run of 1/4 kept its checkpoints
+  - {model: mgn, seed: 1}  # MGN FT-Uniform only, at every fraction: the scratch checkpoints of seed 1 were not kept
 grid:
   # seed by seed, so that each finished block compares scratch and fine-tuned on the same seeds
   - {models: [sgunet, mgn], methods: [scratch, uniform], fractions: [8, 4, 1], seeds: [1]}
