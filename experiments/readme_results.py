@@ -1,5 +1,6 @@
 """The README's short results summary, made from committed result files (never typed): the shipped
-models on fresh data, the demo, the 2D accuracy study's 30-minute recipe and the transfer tables.
+models on fresh data, the demo, the 2D accuracy study's 30-minute recipe and the transfer tables
+(SguNet and MGN at the smallest data fraction of each).
 
 Usage: python experiments/readme_results.py   (rewrites README.md between its results markers)"""
 import json
@@ -50,16 +51,19 @@ def accuracy() -> list[str]:
             "predictor on 20 test plates ([study](docs/accuracy.md))."]
 
 
-def transfer(table: str, fraction: int, data: str) -> list[str]:
-    """SguNet fine-tuned against from scratch at 1/``fraction`` of ``data``, from ``results/TABLE``."""
+MODEL_NAMES = {"sgunet": "SguNet", "mgn": "MGN"}
+
+
+def transfer(table: str, fraction: int, data: str, model: str) -> list[str]:
+    """``model`` fine-tuned against from scratch at 1/``fraction`` of ``data``, from ``results/TABLE``."""
     runs = [json.loads(p.read_text()) for p in sorted(Path("results", table, "runs").glob("*.json"))]
     cells = {}
     for r in runs:
         cells.setdefault((r["model"], r["method"], r["fraction"]), []).append(r["scores"]["test"]["rmse_all"]["mean"])
-    scratch = np.array(cells.get(("sgunet", "scratch", fraction), []))
+    scratch = np.array(cells.get((model, "scratch", fraction), []))
     gains = []
     for method, name in (("uniform", "Uniform"), ("first-n", "First-N")):
-        ft = np.array(cells.get(("sgunet", method, fraction), []))
+        ft = np.array(cells.get((model, method, fraction), []))
         if min(len(scratch), len(ft)) < 2:
             continue
         p = stats.ttest_ind(scratch, ft, equal_var=False).pvalue
@@ -68,13 +72,14 @@ def transfer(table: str, fraction: int, data: str) -> list[str]:
     if not gains:
         return []
     steps = " / ".join(f"{n:,}" for n in sorted({r["steps"] for r in runs}))
-    return [f"- Transfer ({steps} steps per run): SguNet at 1/{fraction} of {data}, from scratch {scratch.mean():.4g} "
+    return [f"- Transfer ({steps} steps per run): {MODEL_NAMES[model]} at 1/{fraction} of {data}, from scratch {scratch.mean():.4g} "
             f"({len(scratch)} seeds) vs " + ", ".join(gains) + " ([experiments](docs/experiments.md))."]
 
 
 def main() -> None:
-    lines = (shipped() + demo() + accuracy() + transfer("table2", 16, "the 2D plates")
-             + transfer("table3", 8, "the 3D plates"))
+    lines = shipped() + demo() + accuracy()
+    for table, fraction, data in (("table2", 16, "the 2D plates"), ("table3", 8, "the 3D plates")):
+        lines += [line for model in MODEL_NAMES for line in transfer(table, fraction, data, model)]
     replace_block("README.md", "results", lines)
 
 
