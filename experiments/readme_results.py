@@ -10,6 +10,7 @@ import numpy as np
 from scipy import stats
 
 from docblock import replace_block
+import summary
 from sgunet.simulate.metrics import shown
 
 
@@ -56,18 +57,15 @@ MODEL_NAMES = {"sgunet": "SguNet", "mgn": "MGN"}
 
 def transfer(table: str, fraction: int, data: str, model: str) -> list[str]:
     """``model`` fine-tuned against from scratch at 1/``fraction`` of ``data``, from ``results/TABLE``."""
-    runs = [json.loads(p.read_text()) for p in sorted(Path("results", table, "runs").glob("*.json"))]
-    cells = {}
-    for r in runs:
-        cells.setdefault((r["model"], r["method"], r["fraction"]), []).append(r["scores"]["test"]["rmse_all"]["mean"])
-    scratch = np.array(cells.get((model, "scratch", fraction), []))
+    runs = summary.load(table)
+    scratch = summary.cell(runs, model, "scratch", fraction)
     gains = []
     for method, name in (("uniform", "Uniform"), ("first-n", "First-N")):
-        ft = np.array(cells.get((model, method, fraction), []))
+        ft = summary.cell(runs, model, method, fraction)
         if min(len(scratch), len(ft)) < 2:
             continue
         p = stats.ttest_ind(scratch, ft, equal_var=False).pvalue
-        gains.append(f"fine-tuned ({name}) {ft.mean():.4g} ({100 * (scratch.mean() - ft.mean()) / scratch.mean():+.1f}%, "
+        gains.append(f"fine-tuned ({name}) {ft.mean():.4g} ({summary.gain(scratch.mean(), ft.mean()):+.1f}%, "
                      f"Welch p = {p:.2f}, {len(ft)} seeds)")
     if not gains:
         return []
