@@ -58,10 +58,17 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data, caplog):
     assert "test: rest | rigid follow | × rest | × rigid follow | strain error × true" in table
     assert result["steps"] == 6 and result["stopped_by"] == "steps" and result["wall_time_s"] > 0
     assert "6 training steps per run." in table and "| sgunet_uniform_f2_s1 | 3 | 6 |" in table
+    # the error over the first h rollout steps, learned beside both trivial predictors (one seed: its own scores)
+    test = result["scores"]["test"]
+    row = next(line for line in table.splitlines() if line.startswith("| sgunet | Fine-tuned (uni) | 1/2 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")][3:]
+    assert cells[0] == f"{test['rmse_1']['mean']:.4g}" and f"{test['follow_rmse_all']['mean']:.4g}" == cells[-1]
+    assert "| learned @1 |" in table and "| rest whole | rigid follow @1 |" in table
     for f in (1, 2):
         assert (tmp_path / "results" / "ft" / f"rollout_sgunet_f{f}_s1.png").stat().st_size > 1000
         assert f"rollout_sgunet_f{f}_s1.png" in table
         assert f"(curves_f{f}_wall.png)" in table and (tmp_path / "results" / "ft" / f"curves_f{f}_wall.png").exists()
+        assert f"(step_error_f{f}.png)" in table and (tmp_path / "results" / "ft" / f"step_error_f{f}.png").exists()
     # a finished run whose checkpoint is not on this machine is named; the picture drawn with it stays
     (tmp_path / "runs" / "ft" / "sgunet_scratch_f2_s1" / "best.pt").unlink()
     picture = tmp_path / "results" / "ft" / "rollout_sgunet_f2_s1.png"

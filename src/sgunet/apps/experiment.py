@@ -21,6 +21,7 @@ from ..atomic import atomic_write_text
 from ..config import RunConfig, load_config
 from ..parallel import spawn_pool
 from ..simulate.checkpoint import CheckpointError
+from ..simulate.metrics import HORIZONS
 from ..simulate.rollout import PER_STEP_KEYS
 from ..simulate.shipped import resolve_checkpoint
 
@@ -317,12 +318,75 @@ def summarize(spec_path: str | Path) -> Path:
         lines.append(f"| {r['id']} | {r['train_trajectories']} | {r.get('steps', '–')} | {r['best_valid_rmse']:.4g} | "
                      f"{scores} | {ratios} | "
                      f"{r['wall_time_s']:.0f} |")
+    lines += _horizon_table(results, keys, fractions, split)
     for f in fractions:
         lines += _curve_pictures(spec["name"], results, keys, f, out)
+        lines += _step_error_picture(spec["name"], results, keys, f, split, out)
         lines += [f"![{split} rollout, fraction 1/{f}]({p.name})" for p in sorted(out.glob(f"rollout_*_f{f}_s*.png"))]
     path = out / "table.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _cell_runs(results: list[dict], key: tuple, fraction: int, split: str) -> list[dict]:
+    """The scores on ``split`` of one table cell's runs (one row ``key`` = (model, method, tag), one fraction)."""
+    return [r["scores"][split] for r in results
+            if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (*key, fraction) and split in r["scores"]]
+
+
+def _horizon_table(results: list[dict], keys: list, fractions: list[int], split: str) -> list[str]:
+    """The learned RMSE over the first h rollout steps beside both trivial predictors' on the same
+    trajectories, each the mean over a cell's seeds: where a rollout's error builds up. Markdown lines."""
+    lengths = [len(r["scores"][split]["rmse_per_step"]) for r in results if "rmse_per_step" in r["scores"].get(split, {})]
+    horizons = [h for h in HORIZONS if not lengths or h < max(lengths)]  # a horizon as long as the rollout is "whole"
+    prefixes = (("", "learned"), ("rest_", "rest"), ("follow_", "rigid follow"))
+    columns = [(f"{p}rmse_{h}", f"{name} {'whole' if h == 'all' else f'@{h}'}") for p, name in prefixes
+               for h in (*horizons, "all")]
+    lines = ["", f"{split} RMSE over the first {' / '.join(map(str, horizons))} rollout steps and over the whole rollout (@h, whole), "
+             "the learned model beside every node at rest and the free nodes rigidly following the obstacle "
+             "on the same trajectories; mean over seeds:", "",
+             "| model | method | data | " + " | ".join(label for _, label in columns) + " |",
+             "|---|---|---|" + "---|" * len(columns)]
+    for key in keys:
+        for f in fractions:
+            scores = _cell_runs(results, key, f, split)
+            if not scores:
+                continue
+            cells = [f"{np.mean([s[k]['mean'] for s in scores]):.4g}" if all(k in s for s in scores) else "–"
+                     for k, _ in columns]
+            label = METHOD_LABELS.get(key[1], key[1]) + (f" [{key[2]}]" if key[2] else "")
+            lines.append(f"| {key[0]} | {label} | {'all' if f == 1 else f'1/{f}'} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _step_error_picture(name: str, results: list[dict], keys: list, fraction: int, split: str, out: Path) -> list[str]:
+    """The RMSE over the first h rollout steps against h of each table row at one fraction (from its
+    seeds' error per step: the root of the mean square over trajectories and seeds, so its end lies a
+    little above the table's mean of per-trajectory RMSEs), both trivial predictors' at the horizon
+    table's h and the whole rollout beside: picture, Markdown."""
+    from ..viz.render import validation_curves
+
+    curves = {}
+    for key in keys:
+        series = [s["rmse_per_step"] for s in _cell_runs(results, key, fraction, split) if "rmse_per_step" in s]
+        if series:
+            length = min(map(len, series))
+            mse = np.mean([np.square(s[:length]) for s in series], axis=0)
+            first_h = np.sqrt(np.cumsum(mse) / np.arange(1, length + 1))
+            curves[f"{key[0]} {key[1]}{' ' + key[2] if key[2] else ''}"] = list(enumerate(first_h.tolist(), start=1))
+    scores = [s for key in keys for s in _cell_runs(results, key, fraction, split)]
+    if not curves:
+        return []  # records older than the per-step series
+    whole = max(len(c) for c in curves.values())
+    for label, prefix in (("every node at rest", "rest_"), ("rigid follow", "follow_")):
+        points = [(h, float(np.mean([s[f"{prefix}rmse_{h}"]["mean"] for s in scores]))) for h in HORIZONS if h < whole]
+        points.append((whole, float(np.mean([s[f"{prefix}rmse_all"]["mean"] for s in scores]))))
+        curves[f"{label} (trivial)"] = [(h, m) for h, m in points if m > 0]  # at rest the first step is exact
+    data = "all" if fraction == 1 else f"1/{fraction}"
+    picture = validation_curves(curves, out / f"step_error_f{fraction}.png", xlabel="rollout steps h",
+                                ylabel=f"{split} RMSE over the first h steps",
+                                title=f"{name}: {split} RMSE against rollout length, {data} data")
+    return ["", f"![{split} RMSE against rollout length, fraction 1/{fraction}]({picture.name})"]
 
 
 def _curve_pictures(name: str, results: list[dict], keys: list, fraction: int, out: Path) -> list[str]:
