@@ -232,6 +232,40 @@ def candidate_lines(candidates: list[dict]) -> list[str]:
     return lines
 
 
+# the 2-hour lookahead model and its continuations, each warm-started (sgunet train --init) from the one before
+CONTINUED = ("plate3d_lookahead", "plate3d_lookahead_long", "plate3d_lookahead_longer", "plate3d_lookahead_longest")
+STRAIN_TARGET = 0.5  # strain error over the true strains' RMS that the 3D work asks of plate3d
+
+
+def training_trend_line(candidates: list[dict]) -> list[str]:
+    """How the errors on all validation plates fell with the training core-hours along the
+    continued chain, and where a power law through those points (log strain error against log
+    core-hours) would reach the strain target: an extrapolation, said as one."""
+    by_name = {c["name"]: c for c in candidates}
+    points, hours = [], 0.0
+    for name in CONTINUED:
+        if name not in by_name:
+            break
+        hours += by_name[name]["summary"]["wall_time_s"] / 3600
+        if "valid" in by_name[name]:
+            points.append((hours, by_name[name]["valid"]["summary"]))
+    if len(points) < 3:
+        return []
+    h = np.log([p[0] for p in points])
+    strain = np.log([p[1]["strain_vs_true"]["mean"] for p in points])
+    slope, offset = np.polyfit(h, strain, 1)
+    shown = "; ".join(f"{t:.1f} core-hours: {s['rmse_vs_follow']['mean']:.3g}× rigid follow, strain error "
+                      f"{s['strain_vs_true']['mean']:.3g}× the true strains" for t, s in points)
+    reach = (f"reaches the strain target ({STRAIN_TARGET}× the true strains) at about "
+             f"{np.exp((np.log(STRAIN_TARGET) - offset) / slope):,.0f} core-hours of this training" if slope < 0
+             else "does not fall towards the strain target")
+    return [f"- the lookahead model and its continuations (`{'`, `'.join(CONTINUED[:len(points)])}`, each warm-started "
+            f"from the one before, each with a new cosine LR schedule from a lower start), on all 20 validation plates "
+            f"against the training core-hours so far: {shown}. A power law through these {len(points)} points (log strain "
+            f"error against log core-hours, slope {slope:.2f}) {reach}: an extrapolation from one chain of trainings, "
+            f"not a measurement"]
+
+
 def block() -> list[str]:
     runs = [json.loads(p.read_text()) for p in sorted((OUT / "runs").glob("*.json"))]
     candidates = [json.loads(p.read_text()) for p in sorted((OUT / "candidates").glob("*.json"))]
@@ -245,6 +279,7 @@ def block() -> list[str]:
             + ["", "Diagnostics (`experiments/rollout_diagnostic.py`, `experiments/one_step_error.py`, "
                    "`experiments/strain_breakdown.py`, `experiments/ensemble_step.py`, `experiments/single_plate_fit.sh`):"]
             + diagnostic_lines() + strain_lines() + breakdown_lines() + first_step_line(runs) + ensemble_line() + fit_line()
+            + training_trend_line(candidates)
             + ["", f"Compute of the finished rows: {sum(r['wall_time_s'] for r in runs) / 3600:.1f} core-hours over "
                f"{len(runs)} runs (`wall_time_s` of the run records, scoring included); the 2-hour candidates: "
                f"{sum(c['summary']['wall_time_s'] for c in candidates) / 3600:.1f} core-hours of training over "
