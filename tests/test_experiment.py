@@ -100,7 +100,7 @@ def test_grid_runs_resumes_and_tabulates(tmp_path, plate_data, caplog):
 
 
 def test_steps_sentence_reports_the_steps_the_runs_reached():
-    from sgunet.apps.experiment import _steps_done
+    from sgunet.apps.experiment_tables import _steps_done
 
     timed = [{"steps": 365, "stopped_by": "minutes"}, {"steps": 367, "stopped_by": "minutes"}]
     assert _steps_done({"steps": 200000}, timed) == "365–367 training steps per run (stopped by: minutes; at most 200000)"
