@@ -63,14 +63,9 @@ def write_tables(spec: dict, spec_path: str | Path) -> Path:
              "|---|---|" + "---|" * len(fractions)]
     keys = sorted({(r["model"], r["method"], r.get("tag", "")) for r in results},
                   key=lambda k: (k[0], list(METHOD_LABELS).index(k[1]) if k[1] in METHOD_LABELS else 9, k[2]))
-    for model, method, tag in keys:
-        cells = []
-        for f in fractions:
-            vals = [r["scores"][split][metric]["mean"] for r in results
-                    if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, f)]
-            cells.append(_fmt(vals))
-        label = METHOD_LABELS.get(method, method) + (f" [{tag}]" if tag else "")
-        lines.append(f"| {model} | {label} | " + " | ".join(cells) + " |")
+    for key in keys:
+        cells = [_fmt([s[metric]["mean"] for s in _cell_runs(results, key, f, split)]) for f in fractions]
+        lines.append(f"| {key[0]} | {_method_label(key)} | " + " | ".join(cells) + " |")
     evaluated = spec.get("evaluate", ["test"])
     lines += ["", "| run | train traj | steps | best valid (during training) | "
               + " | ".join(f"{s} RMSE" for s in evaluated) + f" | {split}: rest | rigid follow | × rest | × rigid follow "
@@ -92,6 +87,11 @@ def write_tables(spec: dict, spec_path: str | Path) -> Path:
     path = out / "table.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _method_label(key: tuple) -> str:
+    """A table row's method as the table names it, its tag beside: ``Fine-tuned (uni) [l2sp]``."""
+    return METHOD_LABELS.get(key[1], key[1]) + (f" [{key[2]}]" if key[2] else "")
 
 
 def _cell_runs(results: list[dict], key: tuple, fraction: int, split: str) -> list[dict]:
@@ -120,8 +120,7 @@ def _horizon_table(results: list[dict], keys: list, fractions: list[int], split:
                 continue
             cells = [f"{np.mean([s[k]['mean'] for s in scores]):.4g}" if all(k in s for s in scores) else "–"
                      for k, _ in columns]
-            label = METHOD_LABELS.get(key[1], key[1]) + (f" [{key[2]}]" if key[2] else "")
-            lines.append(f"| {key[0]} | {label} | {'all' if f == 1 else f'1/{f}'} | " + " | ".join(cells) + " |")
+            lines.append(f"| {key[0]} | {_method_label(key)} | {'all' if f == 1 else f'1/{f}'} | " + " | ".join(cells) + " |")
     return lines
 
 
