@@ -167,17 +167,30 @@ def first_step_line(runs: list[dict]) -> list[str]:
 def ensemble_line() -> list[str]:
     """Whether averaging models' steps makes one step more precise (``diagnostics/ensemble_step_plate3d.json``,
     the output of ``experiments/ensemble_step.py``): per load step each model's strain error after one step
-    from the true state, the ensemble's, and the shared part that no ensemble averages away."""
+    from the true state, the ensemble's, and the shared part that no ensemble averages away; the same for
+    one model's steps from noisy copies of the true state (``diagnostics/noise_averaged_step_plate3d.json``)."""
+    lines = []
     path = OUT / "diagnostics" / "ensemble_step_plate3d.json"
-    if not path.exists():
-        return []
-    d = json.loads(path.read_text())
-    at = "; ".join(f"step {t}: each {', '.join(f'{e:.2g}' for e in v['strain_error_rms_each'])}, the mean of their steps "
-                   f"{v['strain_error_rms_ensemble']:.2g}, shared part {v['shared_part_rms']:.2g}"
-                   for t, v in d["one_step_from_true_state"].items())
-    return [f"- {len(d['runs'])} models averaged (`python experiments/ensemble_step.py {' '.join(d['runs'])} "
-            f"--data data/plate3d_v2 --plates {d['plates']}`, {d['plates']} {split_name(d['split'])} plates): strain error after one step "
-            f"from the true state (the root of the mean, over the plates, of each plate's mean square over its edges), at {at}"]
+    if path.exists():
+        d = json.loads(path.read_text())
+        at = "; ".join(f"step {t}: each {', '.join(f'{e:.2g}' for e in v['strain_error_rms_each'])}, the mean of their steps "
+                       f"{v['strain_error_rms_ensemble']:.2g}, shared part {v['shared_part_rms']:.2g}"
+                       for t, v in d["one_step_from_true_state"].items())
+        lines.append(f"- {len(d['runs'])} models averaged (`python experiments/ensemble_step.py {' '.join(d['runs'])} "
+                     f"--data data/plate3d_v2 --plates {d['plates']}`, {d['plates']} {split_name(d['split'])} plates): strain error after one step "
+                     f"from the true state (the root of the mean, over the plates, of each plate's mean square over its edges), at {at}")
+    path = OUT / "diagnostics" / "noise_averaged_step_plate3d.json"
+    if path.exists():  # the same script with --noisy-copies: one model's steps from noisy copies of the true state
+        d = json.loads(path.read_text())
+        at = "; ".join(f"step {t}: each copy {np.mean(v['strain_error_rms_each']):.2g} (mean over the copies), the mean of "
+                       f"their steps {v['strain_error_rms_ensemble']:.2g}, the part no number of copies averages away "
+                       f"{v['shared_part_rms']:.2g}" for t, v in d["one_step_from_true_state"].items())
+        lines.append(f"- one model's steps from {d['noisy_copies']} noisy copies of the true state averaged (noise "
+                     f"{d['noise_std']:g} on the normal nodes, as in training; `python experiments/ensemble_step.py "
+                     f"{' '.join(d['runs'])} --noisy-copies {d['noisy_copies']} --noise-std {d['noise_std']:g} --data "
+                     f"data/plate3d_v2 --plates {d['plates']}`, {d['plates']} {split_name(d['split'])} plates): strain "
+                     f"error after one step, at {at}")
+    return lines
 
 
 def fit_line() -> list[str]:
@@ -206,6 +219,12 @@ def ratios(summary: dict) -> str:
             f"strain error {summary['strain_vs_true']['mean']:.3g}× the true strains")
 
 
+def repo_path(path: str) -> str:
+    """A checkpoint path as the repository names it: a shipped model's file without the machine's
+    checkout folder before ``src/`` (a run folder's relative path as it is)."""
+    return "src/" + path.split("/src/", 1)[1] if Path(path).is_absolute() and "/src/" in path else path
+
+
 def candidate_lines(candidates: list[dict]) -> list[str]:
     """One line per 2-hour training on all 120 plates (``results/plate3d_recipes/candidates/*.json``:
     the run's summary and command, and the scores on its model card when it was shipped): its
@@ -218,8 +237,10 @@ def candidate_lines(candidates: list[dict]) -> list[str]:
         curve = ", ".join(f"{h['step']}: {h['valid_rmse']:.4g}" for h in s["history"])
         transfer, warm = s.get("transfer"), s.get("warm_start")
         start = (f" fine-tuned from `{transfer['pretrained']}` ({transfer['mapping']} mapping)" if transfer else
-                 f" continued from `{warm['checkpoint']}` (step {warm['step']}), lr {s['config']['train']['lr']:g} -> "
-                 f"{s['config']['train']['lr_final']:g}" if warm else "")
+                 f" continued from `{repo_path(warm['checkpoint'])}` (step {warm['step']}"
+                 f"{', the file as shipped then' if '/pretrained/' in warm['checkpoint'] else ''}), lr "
+                 f"{s['config']['train']['lr']:g} -> {s['config']['train']['lr_final']:g}, batch "
+                 f"{s['config']['train']['batch_size']}" if warm else "")
         state = ("the shipped `plate3d`" if c["train_command"] == shipped
                  else "shipped before, then replaced" if fresh else "not shipped")
         lines.append(f"- `{c['tag']}`{start} ({state}): "

@@ -59,6 +59,12 @@ train_3d_longer="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --ou
 [ -f runs/plate3d_longer/summary.json ] || eval "$train_3d_longer --resume"
 python experiments/ship_pretrained.py plate3d runs/plate3d_longer --data-command "$data_3d" --train-command "$train_3d_longer" \
   --fresh data/plate3d_fresh --fresh-command "$fresh_3d" --what "$what_3d" --continues results/shipped/plate3d.json
+# and once more from that model's weights (runs/plate3d_longer/best.pt, which the shipped plate3d.pt holds), at a
+# lower LR again for 112 min; validation prefers it (docs/accuracy.md), so it replaces that model, its card counting all four trainings
+train_3d_longest="sgunet train sgunet_deforming_plate --data data/plate3d_v2 --out runs/plate3d_longest --init runs/plate3d_longer/best.pt --minutes 112 --steps 100000 --seed 4 train.batch_size=2 train.valid_every=500 train.valid_trajectories=10 train.checkpoint_every=250 train.log_every=50 train.valid_batch=4 train.lr=1.5e-4 train.lr_final=1.0e-6 train.lr_warmup=100 train.lr_schedule=cosine model.node_displacement=false data.noise_std=0.0015 model.edge_lookahead=true"
+[ -f runs/plate3d_longest/summary.json ] || eval "$train_3d_longest --resume"
+python experiments/ship_pretrained.py plate3d runs/plate3d_longest --data-command "$data_3d" --train-command "$train_3d_longest" \
+  --fresh data/plate3d_fresh --fresh-command "$fresh_3d" --what "$what_3d" --continues results/shipped/plate3d.json
 sgunet experiment experiments/table3.yaml --jobs 2
 sgunet experiment experiments/table2.yaml --jobs 2
 python experiments/summary.py --doc docs/experiments.md

@@ -24,6 +24,6 @@ for noise in 0.0015 0; do
   [ -f runs/single_plate_$name/summary.json ] || sgunet train $recipe --out runs/single_plate_$name data.noise_std=$noise --resume
   one_step $name runs/single_plate_$name trained last
 done
-# the shipped model's last training run (runs/plate3d_longer of experiments/run_all.sh)
-one_step plate3d_trained runs/plate3d_longer trained best
-one_step plate3d_valid runs/plate3d_longer valid best
+# the shipped model's last training run (runs/plate3d_longest of experiments/run_all.sh)
+one_step plate3d_trained runs/plate3d_longest trained best
+one_step plate3d_valid runs/plate3d_longest valid best

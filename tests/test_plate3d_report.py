@@ -39,3 +39,8 @@ def test_training_trend_extrapolates_the_strain_error_along_the_chain(report):
     # an error that does not fall is said so, with no core-hours to reach the target
     rising = [candidate(chain[0], 1, 1.0), candidate(chain[1], 1, 2.0), candidate(chain[2], 2, 4.0)]
     assert "does not fall towards the strain target" in report.training_trend_line(rising)[0]
+
+
+def test_a_shipped_checkpoint_is_named_without_the_machine_folder(report):
+    assert report.repo_path("/home/user/sgunet/src/sgunet/pretrained/plate3d.pt") == "src/sgunet/pretrained/plate3d.pt"
+    assert report.repo_path("runs/plate3d/best.pt") == "runs/plate3d/best.pt"
