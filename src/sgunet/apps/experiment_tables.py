@@ -59,7 +59,7 @@ def write_tables(spec: dict, spec_path: str | Path) -> Path:
              f"Regenerate: `{spec.get('command', 'sgunet experiment ' + str(spec_path))}`", "",
              f"{split} rollout RMSE ({metric}) from the best-validation checkpoint, mean ± std over seeds (n = seeds); "
              f"{_steps_done(spec, results)}.", "",
-             "| model | method | " + " | ".join("all data" if f == 1 else f"1/{f} data" for f in fractions) + " |",
+             "| model | method | " + " | ".join(f"{_fraction_name(f)} data" for f in fractions) + " |",
              "|---|---|" + "---|" * len(fractions)]
     keys = sorted({(r["model"], r["method"], r.get("tag", "")) for r in results},
                   key=lambda k: (k[0], list(METHOD_LABELS).index(k[1]) if k[1] in METHOD_LABELS else 9, k[2]))
@@ -94,10 +94,24 @@ def _method_label(key: tuple) -> str:
     return METHOD_LABELS.get(key[1], key[1]) + (f" [{key[2]}]" if key[2] else "")
 
 
+def _curve_label(key: tuple) -> str:
+    """A table row as the pictures' legends name it: ``sgunet uniform l2sp``."""
+    return " ".join(k for k in key if k)
+
+
+def _fraction_name(fraction: int) -> str:
+    """``all`` or ``1/8``: a data fraction as the tables and pictures name it."""
+    return "all" if fraction == 1 else f"1/{fraction}"
+
+
+def _cell(results: list[dict], key: tuple, fraction: int) -> list[dict]:
+    """The run records of one table cell: one row ``key`` = (model, method, tag), one fraction."""
+    return [r for r in results if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (*key, fraction)]
+
+
 def _cell_runs(results: list[dict], key: tuple, fraction: int, split: str) -> list[dict]:
-    """The scores on ``split`` of one table cell's runs (one row ``key`` = (model, method, tag), one fraction)."""
-    return [r["scores"][split] for r in results
-            if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (*key, fraction) and split in r["scores"]]
+    """The scores on ``split`` of one table cell's runs."""
+    return [r["scores"][split] for r in _cell(results, key, fraction) if split in r["scores"]]
 
 
 def _horizon_table(results: list[dict], keys: list, fractions: list[int], split: str) -> list[str]:
@@ -120,7 +134,7 @@ def _horizon_table(results: list[dict], keys: list, fractions: list[int], split:
                 continue
             cells = [f"{np.mean([s[k]['mean'] for s in scores]):.4g}" if all(k in s for s in scores) else "–"
                      for k, _ in columns]
-            lines.append(f"| {key[0]} | {_method_label(key)} | {'all' if f == 1 else f'1/{f}'} | " + " | ".join(cells) + " |")
+            lines.append(f"| {key[0]} | {_method_label(key)} | {_fraction_name(f)} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -138,7 +152,7 @@ def _step_error_picture(name: str, results: list[dict], keys: list, fraction: in
             length = min(map(len, series))
             mse = np.mean([np.square(s[:length]) for s in series], axis=0)
             first_h = np.sqrt(np.cumsum(mse) / np.arange(1, length + 1))
-            curves[f"{key[0]} {key[1]}{' ' + key[2] if key[2] else ''}"] = list(enumerate(first_h.tolist(), start=1))
+            curves[_curve_label(key)] = list(enumerate(first_h.tolist(), start=1))
     scores = [s for key in keys for s in _cell_runs(results, key, fraction, split)]
     if not curves:
         return []  # records older than the per-step series
@@ -147,7 +161,7 @@ def _step_error_picture(name: str, results: list[dict], keys: list, fraction: in
         points = [(h, float(np.mean([s[f"{prefix}rmse_{h}"]["mean"] for s in scores]))) for h in HORIZONS if h < whole]
         points.append((whole, float(np.mean([s[f"{prefix}rmse_all"]["mean"] for s in scores]))))
         curves[f"{label} (trivial)"] = [(h, m) for h, m in points if m > 0]  # at rest the first step is exact
-    data = "all" if fraction == 1 else f"1/{fraction}"
+    data = _fraction_name(fraction)
     picture = validation_curves(curves, out / f"step_error_f{fraction}.png", xlabel="rollout steps h",
                                 ylabel=f"{split} RMSE over the first h steps",
                                 title=f"{name}: {split} RMSE against rollout length, {data} data")
@@ -159,17 +173,17 @@ def _curve_pictures(name: str, results: list[dict], keys: list, fraction: int, o
     from ..viz.render import validation_curves
 
     curves, by_wall = {}, {}
-    for model, method, tag in keys:
+    for key in keys:
         hs = [[{**e, "core_h": e["wall_s"] * r.get("core_hours", r["wall_time_s"] / 3600) / r["wall_time_s"]}
                if "wall_s" in e else e for e in r["history"]]  # at the run's own core-hours per wall second
-              for r in results if (r["model"], r["method"], r.get("tag", ""), r["fraction"]) == (model, method, tag, fraction)]
+              for r in _cell(results, key, fraction)]
         if hs:
-            label, longest = f"{model} {method}{' ' + tag if tag else ''}", max(hs, key=len)
+            label, longest = _curve_label(key), max(hs, key=len)
             mean = lambda key, i: float(np.mean([h[i][key] for h in hs if len(h) > i]))  # noqa: E731
             curves[label] = [(e["step"], mean("valid_rmse", i)) for i, e in enumerate(longest)]
             if all("core_h" in e for h in hs for e in h):  # records older than wall-time logging lack it
                 by_wall[label] = [(mean("core_h", i), mean("valid_rmse", i)) for i in range(len(longest))]
-    data = "all" if fraction == 1 else f"1/{fraction}"
+    data = _fraction_name(fraction)
     picture = validation_curves(curves, out / f"curves_f{fraction}.png", title=f"{name}: validation RMSE, {data} data")
     line = f"![validation curves, fraction 1/{fraction}]({picture.name})"
     if by_wall:
